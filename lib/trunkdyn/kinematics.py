@@ -1,0 +1,273 @@
+"""Sensor rotations → lumbar Euler angles → filtered steady cycles → the series x(t).
+
+Chapter 3 ("Analysis") and Appendix B of the dissertation:
+
+1. Lumbar rotation of the T10 sensor relative to the S1 sensor, referenced to the first
+   frame (:func:`lumbar_rotation`), decomposed into Euler angles (:func:`euler_angles`).
+2. 2nd-order, 10 Hz low-pass Butterworth filter, zero phase (:func:`lowpass`).
+3. Cycle detection, dropping the first and last five cycles and keeping 20
+   (:func:`detect_cycles`, :func:`select_cycles`).
+4. Resampling of those 20 cycles to 6000 samples, uniformly over their span
+   (:func:`resample_span`) and the Euclidean norm of the three angles (:func:`angle_norm`).
+
+:func:`preprocess` runs the whole chain on a recording read by :mod:`trunkdyn.io`.
+
+Conventions
+-----------
+Matrices. Each exported matrix ``M`` is taken as sensor-to-lab: its columns are the
+sensor's axes in the transmitter (lab) frame. The rotation of sensor frame at time t
+relative to its first frame is then ``M(0)ᵀ M(t)``, exactly Appendix B's
+``R = transpose(RM(1)); RMnew = R*RM``. The lumbar rotation (T10 in the S1 frame) is
+``L(t) = M_S1(t)ᵀ M_T10(t)`` and, referenced to the first frame, ``L(0)ᵀ L(t)``.
+
+Euler angles. Intrinsic Z-Y'-X'' sequence, ``L = Rz(ψ)·Ry(θ)·Rx(φ)``, with Appendix B's
+formulas ``Z = atan(R21/R11)``, ``Y = asin(-R31)``, ``X = atan(R32/R33)`` (computed with
+``atan2`` so that angles beyond ±90° keep their quadrant). With the sensors mounted as the
+synthetic cohort assumes (sensor z axis medio-lateral pointing left, x axis along the spine
+pointing up, y axis anterior) the three angles are flexion (Z, forward positive), lateral
+bend (Y) and axial twist (X). Angles are in radians inside the library.
+
+Appendix B variant. The dissertation's own code instead references *each sensor* to its
+own first frame, takes each sensor's Euler angles and uses the norm of their difference,
+``LA = sqrt((Z1-Z2)² + (Y1-Y2)² + (X1-X2)²)``. Euler angles do not subtract like vectors,
+so this equals the relative-rotation angles only when the pelvis (S1) hardly rotates or
+the rotations are about one axis; with 20-30° of pelvic rotation in free-standing trials
+the two differ by up to a few degrees. ``method="appendix_b"`` reproduces it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from scipy import signal
+from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation
+
+from .errors import InputError
+
+__all__ = [
+    "FILTER_CUTOFF_HZ", "FILTER_ORDER", "DROP_FIRST", "DROP_LAST", "KEEP_CYCLES",
+    "RESAMPLE_LENGTH", "CYCLE_PERIOD_S", "CYCLE_TOLERANCE",
+    "orthonormalize", "lumbar_rotation", "sensor_rotation", "euler_angles", "lumbar_angles",
+    "lowpass", "detect_cycles", "select_cycles", "resample_span", "angle_norm",
+    "Preprocessed", "preprocess",
+]
+
+#: Low-pass cut-off, Hz (Chapter 3: "10 Hz, low-pass, 2nd-order Butterworth filter").
+FILTER_CUTOFF_HZ = 10.0
+#: Filter order (Chapter 3, and Appendix B ``butter(2, fc/fn)``).
+FILTER_ORDER = 2
+#: Cycles dropped at the start and end; cycles kept (Chapter 3: "The first five and last
+#: five cycles of each trial were removed"; "6000 data points per 20 movement cycles").
+DROP_FIRST = 5
+DROP_LAST = 5
+KEEP_CYCLES = 20
+#: Samples of the resampled 20 cycles (Chapter 3; Appendix B ``xx = 1:6000``).
+RESAMPLE_LENGTH = 6000
+#: Metronome period, s (Chapter 3: "30 flexion cycles per minute").
+CYCLE_PERIOD_S = 2.0
+#: A cycle whose duration differs from the median cycle by more than this fraction is
+#: reported as outside tolerance (a trunkdyn choice: half-beat errors are 25 %).
+CYCLE_TOLERANCE = 0.25
+
+
+def orthonormalize(m: np.ndarray) -> np.ndarray:
+    """Nearest proper rotation (polar decomposition by SVD) of each 3×3 matrix in ``m``."""
+    u, _, vt = np.linalg.svd(m)
+    d = np.sign(np.linalg.det(u @ vt))
+    u[..., :, -1] *= d[..., None]
+    return u @ vt
+
+
+def sensor_rotation(m: np.ndarray) -> np.ndarray:
+    """Rotation of a sensor relative to its first frame, ``M(0)ᵀ M(t)`` (Appendix B)."""
+    m = orthonormalize(np.asarray(m, float))
+    return np.einsum("ji,tjk->tik", m[0], m)
+
+
+def lumbar_rotation(t10: np.ndarray, s1: np.ndarray) -> np.ndarray:
+    """T10 relative to S1, referenced to the first frame: ``L(0)ᵀ L(t)``, ``L = M_S1ᵀ M_T10``."""
+    t10 = orthonormalize(np.asarray(t10, float))
+    s1 = orthonormalize(np.asarray(s1, float))
+    rel = np.einsum("tji,tjk->tik", s1, t10)
+    return np.einsum("ji,tjk->tik", rel[0], rel)
+
+
+def euler_angles(r: np.ndarray) -> np.ndarray:
+    """Z-Y'-X'' Euler angles (rad) of rotation matrices ``r`` (..., 3, 3).
+
+    Returns ``(..., 3)`` = (Z, Y, X) = (flexion, lateral bend, twist) under the mounting
+    convention of the module docstring. Same formulas as Appendix B, with ``atan2``.
+    """
+    r = np.asarray(r, float)
+    z = np.arctan2(r[..., 1, 0], r[..., 0, 0])
+    y = np.arcsin(np.clip(-r[..., 2, 0], -1.0, 1.0))
+    x = np.arctan2(r[..., 2, 1], r[..., 2, 2])
+    return np.stack([z, y, x], axis=-1)
+
+
+def lumbar_angles(ds: xr.Dataset, *, method: str = "relative") -> np.ndarray:
+    """Lumbar Euler angles (time, 3) in rad from a two-sensor recording.
+
+    ``method="relative"`` (default): angles of the T10-relative-to-S1 rotation.
+    ``method="appendix_b"``: each sensor's angles relative to its own first frame,
+    differenced (T10 − S1), as the dissertation's code does (see module docstring).
+    """
+    t10 = ds["rotation"].sel(sensor="T10").values
+    s1 = ds["rotation"].sel(sensor="S1").values
+    if method == "relative":
+        return euler_angles(lumbar_rotation(t10, s1))
+    if method == "appendix_b":
+        return euler_angles(sensor_rotation(t10)) - euler_angles(sensor_rotation(s1))
+    raise InputError(f"unknown angle method {method!r}; use 'relative' or 'appendix_b'")
+
+
+def lowpass(x: np.ndarray, fs: float, *, cutoff: float = FILTER_CUTOFF_HZ,
+            order: int = FILTER_ORDER, axis: int = 0) -> np.ndarray:
+    """Zero-phase Butterworth low-pass (``scipy.signal.butter`` + ``filtfilt``), as Appendix B.
+
+    Parameters
+    ----------
+    x : array
+        Signal(s), filtered along ``axis``.
+    fs : float
+        Sampling rate, Hz.
+    cutoff : float
+        Cut-off, Hz (default 10 Hz, Chapter 3).
+    order : int
+        Order of the filter design (default 2; ``filtfilt`` doubles the effective order).
+    """
+    if not 0 < cutoff < fs / 2:
+        raise InputError(f"filter cut-off {cutoff:g} Hz must lie between 0 and the Nyquist "
+                         f"frequency {fs / 2:g} Hz")
+    b, a = signal.butter(order, cutoff / (fs / 2))
+    return signal.filtfilt(b, a, x, axis=axis)
+
+
+def detect_cycles(flexion: np.ndarray, fs: float, *, period: float = CYCLE_PERIOD_S
+                  ) -> np.ndarray:
+    """Sample indices of the upright instants (flexion minima) that bound each cycle.
+
+    Replaces Appendix B's manual ``ginput`` picking of minima. A minimum must be at least
+    half a metronome period from the next and have a prominence of at least a third of the
+    signal's 5-95 % range, so that wobbles at the turning points are not counted.
+
+    Returns
+    -------
+    ndarray of int
+        Boundaries ``b``; cycle *k* spans ``b[k]..b[k+1]``.
+    """
+    f = np.asarray(flexion, float)
+    span = np.percentile(f, 95) - np.percentile(f, 5)
+    if not np.isfinite(span) or span <= 0:
+        raise InputError("the flexion angle does not vary: no movement cycles to detect")
+    minima, _ = signal.find_peaks(-f, distance=max(1, int(0.5 * period * fs)),
+                                  prominence=span / 3.0)
+    return minima
+
+
+def select_cycles(bounds: np.ndarray, *, drop_first: int = DROP_FIRST,
+                  keep: int = KEEP_CYCLES, drop_last: int = DROP_LAST,
+                  source: str | None = None) -> tuple[int, int]:
+    """First and last sample of the kept cycles (Chapter 3: drop 5, keep 20, drop 5)."""
+    n_cycles = len(bounds) - 1
+    need = drop_first + keep + drop_last
+    if n_cycles < need:
+        raise InputError(
+            f"found {max(n_cycles, 0)} complete movement cycles, need at least {need} "
+            f"(drop {drop_first} + keep {keep} + drop {drop_last})", source=source)
+    return int(bounds[drop_first]), int(bounds[drop_first + keep])
+
+
+def resample_span(y: np.ndarray, start: int, stop: int, n: int = RESAMPLE_LENGTH
+                  ) -> np.ndarray:
+    """Cubic-spline resampling of ``y[start..stop]`` (inclusive) to ``n`` samples.
+
+    Uniform over the whole span, as Appendix B's ``spline`` calls: every cycle is not
+    stretched to the same length, so cycle-to-cycle duration variation is kept.
+    """
+    seg = np.asarray(y[start:stop + 1], float)
+    s = np.arange(seg.shape[0], dtype=float)
+    return CubicSpline(s, seg, axis=0)(np.linspace(0.0, s[-1], n))
+
+
+def angle_norm(angles: np.ndarray) -> np.ndarray:
+    """Euclidean norm of the three Euler angles at each instant: the series x(t) (Ch. 3)."""
+    return np.linalg.norm(np.asarray(angles, float), axis=-1)
+
+
+@dataclass(frozen=True)
+class Preprocessed:
+    """Result of :func:`preprocess`.
+
+    Attributes
+    ----------
+    x : ndarray (RESAMPLE_LENGTH,)
+        Norm of the three lumbar angles over the kept cycles, rad, resampled.
+    span_s : float
+        Duration of the kept cycles in the recording, s. The stability analysis uses the
+        dissertation's nominal interval of 1/150 s per resampled sample instead
+        (:data:`trunkdyn.stability.DT_S`).
+    angles : ndarray (time, 3)
+        Filtered lumbar angles at the recording rate, rad.
+    time : ndarray (time,)
+        Recording times, s.
+    bounds : ndarray of int
+        Detected cycle boundaries (sample indices).
+    kept : tuple of int
+        First and last sample of the kept cycles.
+    cycle_durations : ndarray
+        Duration of every detected cycle, s.
+    outside_tolerance : list of int
+        Indices of detected cycles whose duration is outside ``CYCLE_TOLERANCE``.
+    """
+
+    x: np.ndarray
+    span_s: float
+    angles: np.ndarray
+    time: np.ndarray
+    bounds: np.ndarray
+    kept: tuple
+    cycle_durations: np.ndarray
+    outside_tolerance: list = field(default_factory=list)
+
+    def summary(self) -> dict:
+        """JSON-ready summary of the preprocessing."""
+        return {
+            "cycles_detected": int(len(self.bounds) - 1),
+            "cycles_kept": KEEP_CYCLES,
+            "kept_start_s": float(self.time[self.kept[0]]),
+            "kept_end_s": float(self.time[self.kept[1]]),
+            "mean_cycle_s": float(np.mean(self.cycle_durations)) if len(self.cycle_durations) else None,
+            "cycles_outside_tolerance": [int(k) for k in self.outside_tolerance],
+            "max_flexion_deg": float(np.degrees(self.angles[:, 0].max())),
+            "samples": int(self.x.size),
+        }
+
+
+def preprocess(ds: xr.Dataset, *, method: str = "relative", cutoff: float = FILTER_CUTOFF_HZ,
+               order: int = FILTER_ORDER, drop_first: int = DROP_FIRST, keep: int = KEEP_CYCLES,
+               drop_last: int = DROP_LAST, n_samples: int = RESAMPLE_LENGTH,
+               period: float = CYCLE_PERIOD_S, tolerance: float = CYCLE_TOLERANCE
+               ) -> Preprocessed:
+    """Run the Chapter 3 preprocessing on a recording from :mod:`trunkdyn.io`.
+
+    Angles (``method``) → low-pass (``cutoff``, ``order``) → cycles (drop/keep) →
+    resample (``n_samples``) → norm. Parameters default to the dissertation's values.
+    """
+    fs = float(ds.attrs.get("sampling_rate_hz", 100.0))
+    source = ds.attrs.get("source")
+    time = ds["time"].values
+    angles = lowpass(lumbar_angles(ds, method=method), fs, cutoff=cutoff, order=order)
+    bounds = detect_cycles(angles[:, 0], fs, period=period)
+    start, stop = select_cycles(bounds, drop_first=drop_first, keep=keep,
+                                drop_last=drop_last, source=source)
+    durations = np.diff(time[bounds]) if len(bounds) > 1 else np.array([])
+    med = np.median(durations) if durations.size else np.nan
+    outside = [int(k) for k in np.flatnonzero(np.abs(durations - med) > tolerance * med)]
+    x = angle_norm(resample_span(angles, start, stop, n_samples))
+    return Preprocessed(x=x, span_s=float(time[stop] - time[start]), angles=angles, time=time,
+                        bounds=bounds, kept=(start, stop), cycle_durations=durations,
+                        outside_tolerance=outside)
