@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import InputError
 from .embedding import _check_int, as_series, embed, mean_period, nearest_neighbors
@@ -95,19 +96,37 @@ def _steps(seconds: float, dt: float) -> int:
     return int(np.floor(seconds / dt + 1e-9))
 
 
-def divergence_curve(y: np.ndarray, neighbor: np.ndarray, horizon: int) -> np.ndarray:
+def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int,
+                     delay: int, *, block: int = 128) -> np.ndarray:
     """⟨ln d_i(k)⟩ for k = 0..horizon over pairs (i, neighbor[i]) (Rosenstein eq. 10).
 
-    Pairs whose distance at step k is exactly zero are left out of that step's mean (their
-    logarithm is −∞). Loops over k so that memory stays linear in the number of points.
+    ``d_i(k)`` is the Euclidean distance between delay vectors ``i + k`` and
+    ``neighbor[i] + k`` of ``x`` (dimension ``dim``, delay ``delay``). It is computed from
+    the squared differences of the scalar series, summed over the ``dim`` delayed
+    coordinates, ``block`` values of k at a time, so memory stays linear in the number of
+    pairs. Pairs whose distance at step k is exactly zero are left out of that step's mean
+    (their logarithm is −∞).
     """
+    x = np.asarray(x, dtype=float)
     n = neighbor.size
-    i = np.arange(n)
+    span = (dim - 1) * delay
     out = np.empty(horizon + 1)
-    for k in range(horizon + 1):
-        d = np.sqrt(np.einsum("ij,ij->i", *(2 * [y[i + k] - y[neighbor + k]])))
-        d = d[d > 0]
-        out[k] = np.log(d).mean() if d.size else -np.inf
+    for k0 in range(0, horizon + 1, block):
+        nk = min(block, horizon + 1 - k0)
+        win = sliding_window_view(x, nk + span)
+        e = win[k0:k0 + n] - win[neighbor + k0]
+        e *= e
+        d2 = e[:, :nk].copy()
+        for j in range(1, dim):
+            d2 += e[:, j * delay:j * delay + nk]
+        if d2.all():
+            out[k0:k0 + nk] = 0.5 * np.log(d2).mean(axis=0)
+            continue
+        pos = d2 > 0
+        logs = np.where(pos, 0.5 * np.log(np.where(pos, d2, 1.0)), 0.0)
+        count = pos.sum(axis=0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out[k0:k0 + nk] = np.where(count > 0, logs.sum(axis=0) / count, -np.inf)
     return out
 
 
@@ -182,7 +201,7 @@ def max_lyapunov(x, *, dt: float = DT_S, dim: int = DIM, delay: int = DELAY_SAMP
             f"least {need}")
     y = embed(x, dim, delay)
     neighbor, _ = nearest_neighbors(y[:n_pairs], theiler)
-    curve = divergence_curve(y, neighbor, h)
+    curve = divergence_curve(x, neighbor, h, dim, delay)
     t = np.arange(h + 1) * dt
     sel = slice(k0, k1 + 1)
     ok = np.isfinite(curve[sel])

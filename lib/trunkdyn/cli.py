@@ -1,0 +1,282 @@
+"""The ``trunkdyn`` command line: every stage of the study, JSON with ``--json``.
+
+Errors in the input are one line on standard error and exit status 2; no output file is
+left behind (outputs are written atomically).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .errors import InputError, TrunkdynError
+
+__all__ = ["main", "build_parser"]
+
+
+def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True) -> None:
+    from . import stability as st
+
+    p.add_argument("--dt", type=float, default=st.DT_S,
+                   help="sampling interval, s (default 1/150 s: Appendix B, 300 samples per 2-s cycle)")
+    p.add_argument("--dim", type=int, default=st.DIM,
+                   help="embedding dimension n (default 6, Chapter 3)")
+    p.add_argument("--delay", type=int, default=st.DELAY_SAMPLES,
+                   help="delay Td, samples (default 30 = 200 ms at 1/150 s, Chapter 3)")
+    p.add_argument("--theiler", type=int, default=None,
+                   help="Theiler window, samples (default: mean period of the series)")
+    if lyap:
+        p.add_argument("--horizon", type=float, default=st.HORIZON_S,
+                       help="length of the divergence curve, s (default 4, Appendix B)")
+        p.add_argument("--fit", type=float, nargs=2, metavar=("START", "END"),
+                       default=list(st.FIT_S),
+                       help="least-squares fit window, s (default 0 1.5, Appendix B)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="trunkdyn", description=__doc__.splitlines()[0])
+    ap.add_argument("--version", action="version", version=f"trunkdyn {__version__}")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def cmd(name, help_):
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.add_argument("--json", action="store_true", help="print machine-readable JSON")
+        return p
+
+    p = cmd("synth", "write the SYNTHETIC cohort as sensor exports (+ truth.csv)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--params", default=None, help="params.yaml (section synth)")
+    p.add_argument("--subjects", type=int, default=None, help="number of subjects (override)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (override)")
+
+    p = cmd("trial", "one sensor file (.exp or .c3d) → preprocessing, delay, dimension, λmax")
+    p.add_argument("path")
+    p.add_argument("--params", default=None, help="params.yaml (preprocess, stability)")
+    p.add_argument("--out", default=None, help="write the per-trial netCDF here")
+    _add_series_options(p)
+
+    p = cmd("delay", "AMI first-minimum delay of a series (CSV, '-' or .npy)")
+    p.add_argument("path")
+    p.add_argument("--max-lag", type=int, default=None, help="largest lag, samples")
+    p.add_argument("--bins", type=int, default=None, help="histogram partitions (default 16)")
+    p.add_argument("--dt", type=float, default=None, help="sampling interval, s (to report the delay in s)")
+
+    p = cmd("dimension", "FNN embedding dimension of a series (CSV, '-' or .npy)")
+    p.add_argument("path")
+    _add_series_options(p, lyap=False)
+    p.add_argument("--max-dim", type=int, default=None, help="largest dimension (default 10)")
+
+    p = cmd("lyapunov", "Rosenstein λmax of a series (CSV, '-' or .npy)")
+    p.add_argument("path")
+    _add_series_options(p)
+    p.add_argument("--curve", default=None, help="write the divergence curve (CSV) here")
+
+    p = cmd("anova", "repeated-measures ANOVA of a tidy per-trial CSV")
+    p.add_argument("path")
+    p.add_argument("--dv", default="lambda_max", help="response column (default lambda_max)")
+    p.add_argument("--out", default=None, help="write the table (CSV) here")
+
+    p = cmd("trials", "pipeline stage: analyse the replicates of one subject × condition")
+    p.add_argument("--raw", required=True, help="directory of <subject>/<trial>.exp")
+    p.add_argument("--subject", required=True)
+    p.add_argument("--condition", required=True, help="<fatigue>_<task>_<pelvis>")
+    p.add_argument("--out", required=True, help="directory for <subject>/<trial>.nc")
+    p.add_argument("--params", default=None)
+
+    p = cmd("aggregate", "pipeline stage: per-trial netCDFs → one Dataset")
+    p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
+    p.add_argument("--out", required=True, help="output netCDF")
+
+    p = cmd("stats", "pipeline stage: ANOVA of the aggregated Dataset or a published CSV")
+    p.add_argument("source", help="stability .nc or a tidy CSV")
+    p.add_argument("--out", required=True, help="output JSON report")
+
+    p = cmd("cohort", "analyse every trial of a directory (parallel), ANOVA of λmax")
+    p.add_argument("raw")
+    p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--params", default=None)
+    p.add_argument("--out", default=None, help="write the per-trial table (CSV) here")
+    return ap
+
+
+def _emit(args, payload: dict, text: str) -> None:
+    if args.json:
+        print(json.dumps(payload, indent=2, sort_keys=False))
+    else:
+        print(text)
+
+
+def run(args) -> int:
+    from . import pipeline, stability as st
+    from .io import read_series
+    from .io.atomic import atomic_path, write_text_atomic
+    from .params import load_params
+
+    c = args.command
+    if c == "synth":
+        params = load_params(args.params)
+        if args.subjects is not None:
+            params["synth"]["n_subjects"] = args.subjects
+        if args.seed is not None:
+            params["synth"]["seed"] = args.seed
+        info = pipeline.synth_stage(args.out, params)
+        _emit(args, info, f"SYNTHETIC cohort: {info['trials']} trials of {info['subjects']} "
+                          f"subjects written to {info['directory']}")
+        return 0
+
+    if c == "trial":
+        params = load_params(args.params)
+        sp = params["stability"]
+        sp.update({"dt_s": args.dt, "dim": args.dim, "delay_samples": args.delay,
+                   "horizon_s": args.horizon, "fit_s": list(args.fit)})
+        if args.theiler is not None:
+            sp["theiler_samples"] = args.theiler
+        res = pipeline.analyze_trial(args.path, params)
+        if args.out:
+            pipeline.write_netcdf(res, args.out)
+        payload = {
+            "source": res.attrs["source"], "synthetic": bool(res.attrs["synthetic"]),
+            "cycles_detected": int(res["cycles_detected"]),
+            "cycles_outside_tolerance": json.loads(res.attrs["cycles_outside_tolerance"]),
+            "kept_s": [res.attrs["kept_start_s"], res.attrs["kept_end_s"]],
+            "max_flexion_deg": res.attrs["max_flexion_deg"],
+            "delay": int(res["delay"]), "dimension": int(res["dimension"]),
+            "lambda_max": float(res["lambda_max"]),
+            "lambda_per_cycle": float(res["lambda_per_cycle"]),
+            "dim_used": args.dim, "delay_used": args.delay,
+            "theiler": res.attrs["theiler_samples"],
+        }
+        label = " (SYNTHETIC)" if payload["synthetic"] else ""
+        _emit(args, payload,
+              f"{payload['source']}{label}\n  cycles detected {payload['cycles_detected']}, "
+              f"kept {payload['kept_s'][0]:.2f}-{payload['kept_s'][1]:.2f} s\n"
+              f"  AMI delay {payload['delay']} samples, FNN dimension {payload['dimension']}\n"
+              f"  λmax {payload['lambda_max']:.4f} /s ({payload['lambda_per_cycle']:.4f} /cycle)"
+              f" at n={args.dim}, Td={args.delay} samples")
+        return 0
+
+    if c == "delay":
+        x = read_series(args.path)
+        kw = {}
+        if args.max_lag is not None:
+            kw["max_lag"] = args.max_lag
+        if args.bins is not None:
+            kw["bins"] = args.bins
+        r = st.ami_delay(x, **kw)
+        payload = r.to_dict()
+        if args.dt:
+            payload["delay_s"] = r.delay * args.dt
+        _emit(args, payload, f"delay {r.delay} samples ({r.criterion})")
+        return 0
+
+    if c == "dimension":
+        x = read_series(args.path)
+        kw = {} if args.max_dim is None else {"max_dim": args.max_dim}
+        r = st.fnn_dimension(x, delay=args.delay, theiler=args.theiler, **kw)
+        _emit(args, r.to_dict() | {"delay": args.delay},
+              f"dimension {r.dimension} ({r.criterion}); false neighbours "
+              + " ".join(f"{v:.3f}" for v in r.fraction))
+        return 0
+
+    if c == "lyapunov":
+        x = read_series(args.path)
+        r = st.max_lyapunov(x, dt=args.dt, dim=args.dim, delay=args.delay, theiler=args.theiler,
+                            horizon=args.horizon, fit=tuple(args.fit))
+        if args.curve:
+            rows = "\n".join(f"{t:.10g},{d:.10g}" for t, d in zip(r.time, r.divergence))
+            write_text_atomic(args.curve, "lag_time_s,mean_log_divergence\n" + rows + "\n")
+        _emit(args, r.to_dict(), f"λmax {r.lambda_max:.6f} /s ({r.lambda_per_cycle:.6f} /cycle), "
+                                 f"n={r.dim}, Td={r.delay} samples, Theiler {r.theiler}")
+        return 0
+
+    if c == "anova":
+        from .stats import read_trials, rm_anova
+
+        df = read_trials(args.path, dv=args.dv)
+        table = rm_anova(df, args.dv)
+        if args.out:
+            write_text_atomic(args.out, table.to_csv())
+        payload = {eff: {"F": float(r.F), "p": float(r.p), "df_num": int(r.df_num),
+                         "df_den": int(r.df_den)} for eff, r in table.iterrows()}
+        _emit(args, payload, table.to_string(float_format=lambda v: f"{v:.4f}"))
+        return 0
+
+    if c == "trials":
+        params = load_params(args.params)
+        written = pipeline.trials_stage(args.raw, args.subject, args.condition, args.out, params)
+        _emit(args, {"written": written}, "\n".join(written))
+        return 0
+
+    if c == "aggregate":
+        ds = pipeline.aggregate(args.trials, args.out)
+        _emit(args, {"trials": int(ds.attrs["trials"]), "synthetic": bool(ds.attrs["synthetic"]),
+                     "out": args.out}, f"{ds.attrs['trials']} trials → {args.out}")
+        return 0
+
+    if c == "stats":
+        import xarray as xr
+        from .stats import read_trials
+
+        src = Path(args.source)
+        if src.suffix == ".nc":
+            if not src.exists():
+                raise InputError("no such file", source=str(src))
+            with xr.open_dataset(src, engine="scipy") as ds:
+                synthetic = bool(ds.attrs.get("synthetic", 0))
+                df = pipeline.dataset_to_trials(ds.load())
+        else:
+            df = read_trials(src)
+            synthetic = bool(df.get("synthetic", 0).any()) if "synthetic" in df else False
+        report = {"source": str(src), "synthetic": synthetic,
+                  **pipeline.anova_report(df)}
+        write_text_atomic(args.out, json.dumps(report, indent=2) + "\n")
+        lines = [f"{dv}: " + ", ".join(f"{e} F={v['F']:.3f} p={v['p']:.3f}"
+                                       for e, v in rep["effects"].items())
+                 for dv, rep in report.items() if isinstance(rep, dict)]
+        _emit(args, report, "\n".join(lines))
+        return 0
+
+    if c == "cohort":
+        from .stats import rm_anova
+
+        params = load_params(args.params)
+        df = pipeline.analyze_cohort(args.raw, params, workers=args.workers)
+        if args.out:
+            write_text_atomic(args.out, df.to_csv(index=False))
+        table = rm_anova(df, "lambda_max")
+        payload = {"trials": len(df),
+                   "effects": {e: {"F": float(r.F), "p": float(r.p)} for e, r in table.iterrows()},
+                   "mean_lambda_max": {k: float(v) for k, v in
+                                       df.groupby("fatigue")["lambda_max"].mean().items()}}
+        _emit(args, payload, f"{len(df)} trials\n" + table.to_string())
+        return 0
+    raise AssertionError(c)  # pragma: no cover
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except TrunkdynError as exc:
+        print(f"trunkdyn {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except (OSError, MemoryError) as exc:
+        print(f"trunkdyn {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # output piped into e.g. `head`
+        sys.stderr.close()
+        return 0
+    except KeyboardInterrupt:
+        print(f"trunkdyn {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

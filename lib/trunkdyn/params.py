@@ -1,0 +1,113 @@
+"""Study parameters: the dissertation's defaults, overridable from ``params.yaml``.
+
+``params.yaml`` mirrors :data:`DEFAULTS` section by section; :func:`load_params` merges a
+file over the defaults and checks every key and type, naming the offending key.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import yaml
+
+from . import kinematics as kin
+from . import stability as st
+from .errors import InputError
+from .synth.cohort import SynthParams
+
+__all__ = ["DEFAULTS", "load_params"]
+
+DEFAULTS: dict = {
+    "preprocess": {
+        "cutoff_hz": kin.FILTER_CUTOFF_HZ,      # Ch. 3: 10 Hz low-pass
+        "order": kin.FILTER_ORDER,              # Ch. 3: 2nd-order Butterworth
+        "drop_first": kin.DROP_FIRST,           # Ch. 3: first five cycles removed
+        "keep": kin.KEEP_CYCLES,                # Ch. 3: 20 cycles analysed
+        "drop_last": kin.DROP_LAST,             # Ch. 3: last five cycles removed
+        "resample": kin.RESAMPLE_LENGTH,        # Ch. 3: 6000 samples per 20 cycles
+        "angles": "relative",                   # relative | appendix_b
+    },
+    "stability": {
+        "dt_s": st.DT_S,                        # Appendix B: time = sample / 150
+        "dim": st.DIM,                          # Ch. 3: n = 6
+        "delay_samples": st.DELAY_SAMPLES,      # Ch. 3: Td = 200 ms
+        "theiler_samples": None,                # None: mean period (Rosenstein 1993)
+        "horizon_s": st.HORIZON_S,              # Appendix B: curve plotted to 4
+        "fit_s": list(st.FIT_S),                # Appendix B: fit 0-1.5
+        "cycle_period_s": 2.0,                  # Ch. 3: 30 cycles per minute
+        "fnn_max_dim": st.FNN_MAX_DIM,
+        "fnn_rtol": st.FNN_RTOL,                # Kennel et al. 1992
+        "fnn_atol": st.FNN_ATOL,                # Kennel et al. 1992
+        "fnn_threshold": st.FNN_THRESHOLD,
+        "ami_bins": st.AMI_BINS,
+        "ami_smooth": st.AMI_SMOOTH,
+    },
+    "synth": {k: (list(v) if isinstance(v, tuple) else v)
+              for k, v in SynthParams().__dict__.items()},
+}
+
+
+def _merge(base: dict, over: dict, path: str) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        where = f"{path}.{key}" if path else str(key)
+        if key not in base:
+            raise InputError(f"unknown parameter {where!r}; known: {', '.join(base)}")
+        ref = base[key]
+        if isinstance(ref, dict):
+            if not isinstance(value, dict):
+                raise InputError(f"parameter {where!r} must be a mapping")
+            out[key] = _merge(ref, value, where)
+            continue
+        if ref is None or value is None:
+            out[key] = value
+            continue
+        if isinstance(ref, bool) != isinstance(value, bool):
+            raise InputError(f"parameter {where!r} must be {type(ref).__name__}, got {value!r}")
+        if isinstance(ref, (int, float)) and not isinstance(ref, bool):
+            if not isinstance(value, (int, float)):
+                raise InputError(f"parameter {where!r} must be a number, got {value!r}")
+            if isinstance(ref, int) and not isinstance(ref, bool) and int(value) != value:
+                raise InputError(f"parameter {where!r} must be a whole number, got {value!r}")
+            out[key] = type(ref)(value)
+        elif isinstance(ref, list):
+            if not isinstance(value, list) or len(value) != len(ref):
+                raise InputError(f"parameter {where!r} must be a list of {len(ref)} values")
+            out[key] = [float(v) for v in value]
+        elif isinstance(ref, str):
+            if not isinstance(value, str):
+                raise InputError(f"parameter {where!r} must be text, got {value!r}")
+            out[key] = value
+        else:  # pragma: no cover
+            out[key] = value
+    return out
+
+
+def load_params(path: str | Path | None = None) -> dict:
+    """Defaults merged with ``path`` (a ``params.yaml``); unknown or ill-typed keys raise."""
+    if path is None:
+        return copy.deepcopy(DEFAULTS)
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError("no such parameter file", source=str(path)) from None
+    try:
+        data = yaml.safe_load(text) or {}
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else None
+        raise InputError(f"is not valid YAML ({getattr(exc, 'problem', exc)})",
+                         source=str(path), where=where) from None
+    if not isinstance(data, dict):
+        raise InputError("must hold a mapping of sections", source=str(path))
+    try:
+        return _merge(DEFAULTS, data, "")
+    except InputError as exc:
+        raise InputError(exc.problem, source=str(path)) from None
+
+
+def synth_params(params: dict) -> SynthParams:
+    """The ``synth`` section as :class:`SynthParams`."""
+    return SynthParams(**{k: (tuple(v) if isinstance(v, list) else v)
+                          for k, v in params["synth"].items()})
