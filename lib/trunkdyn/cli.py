@@ -97,6 +97,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("source", help="stability .nc or a tidy CSV")
     p.add_argument("--out", required=True, help="output JSON report")
 
+    p = cmd("notebook", "execute a chapter notebook (papermill), strip volatile metadata, render HTML")
+    p.add_argument("src", help="notebook to execute")
+    p.add_argument("--out", required=True, help="executed notebook (.ipynb)")
+    p.add_argument("--html", default=None, help="HTML rendering")
+    p.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
+                   metavar=("NAME", "VALUE"), help="notebook parameter (VALUE parsed as YAML)")
+
     p = cmd("cohort", "analyse every trial of a directory (parallel), ANOVA of λmax")
     p.add_argument("raw")
     p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
@@ -122,7 +129,9 @@ def run(args) -> int:
     if c == "synth":
         params = load_params(args.params)
         if args.subjects is not None:
-            params["synth"]["n_subjects"] = args.subjects
+            if args.subjects < 1:
+                raise InputError(f"--subjects must be at least 1, got {args.subjects}")
+            params["cohort"]["subjects"] = [f"S{k:02d}" for k in range(1, args.subjects + 1)]
         if args.seed is not None:
             params["synth"]["seed"] = args.seed
         info = pipeline.synth_stage(args.out, params)
@@ -240,6 +249,17 @@ def run(args) -> int:
                                        for e, v in rep["effects"].items())
                  for dv, rep in report.items() if isinstance(rep, dict)]
         _emit(args, report, "\n".join(lines))
+        return 0
+
+    if c == "notebook":
+        import yaml
+
+        from .notebook import run_notebook
+
+        parameters = {name: yaml.safe_load(value) for name, value in args.parameter}
+        run_notebook(args.src, args.out, args.html, parameters=parameters)
+        _emit(args, {"notebook": args.out, "html": args.html},
+              f"{args.src} → {args.out}" + (f", {args.html}" if args.html else ""))
         return 0
 
     if c == "cohort":

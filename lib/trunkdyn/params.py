@@ -16,7 +16,7 @@ from . import stability as st
 from .errors import InputError
 from .synth.cohort import SynthParams
 
-__all__ = ["DEFAULTS", "load_params"]
+__all__ = ["DEFAULTS", "load_params", "synth_params", "cohort_subjects"]
 
 DEFAULTS: dict = {
     "preprocess": {
@@ -43,8 +43,14 @@ DEFAULTS: dict = {
         "ami_bins": st.AMI_BINS,
         "ami_smooth": st.AMI_SMOOTH,
     },
+    "cohort": {
+        # Ch. 3: ten subjects; conditions fatigue × task × pelvis (2 replicates each).
+        "subjects": [f"S{k:02d}" for k in range(1, 11)],
+        "conditions": [f"{f}_{t}_{p}" for f in ("before", "after")
+                       for t in ("symmetric", "asymmetric") for p in ("constrained", "free")],
+    },
     "synth": {k: (list(v) if isinstance(v, tuple) else v)
-              for k, v in SynthParams().__dict__.items()},
+              for k, v in SynthParams().__dict__.items() if k != "n_subjects"},
 }
 
 
@@ -71,10 +77,17 @@ def _merge(base: dict, over: dict, path: str) -> dict:
             if isinstance(ref, int) and not isinstance(ref, bool) and int(value) != value:
                 raise InputError(f"parameter {where!r} must be a whole number, got {value!r}")
             out[key] = type(ref)(value)
+        elif isinstance(ref, list) and ref and isinstance(ref[0], str):
+            if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+                raise InputError(f"parameter {where!r} must be a non-empty list of names")
+            out[key] = list(value)
         elif isinstance(ref, list):
             if not isinstance(value, list) or len(value) != len(ref):
                 raise InputError(f"parameter {where!r} must be a list of {len(ref)} values")
-            out[key] = [float(v) for v in value]
+            try:
+                out[key] = [float(v) for v in value]
+            except (TypeError, ValueError):
+                raise InputError(f"parameter {where!r} must hold numbers, got {value!r}") from None
         elif isinstance(ref, str):
             if not isinstance(value, str):
                 raise InputError(f"parameter {where!r} must be text, got {value!r}")
@@ -107,7 +120,17 @@ def load_params(path: str | Path | None = None) -> dict:
         raise InputError(exc.problem, source=str(path)) from None
 
 
+def cohort_subjects(params: dict) -> list[int]:
+    """Subject numbers of ``cohort.subjects`` (``S01`` → 1), checked."""
+    out = []
+    for name in params["cohort"]["subjects"]:
+        if not (len(name) >= 2 and name[0] == "S" and name[1:].isdigit() and int(name[1:]) > 0):
+            raise InputError(f"parameter 'cohort.subjects': {name!r} is not of the form S01")
+        out.append(int(name[1:]))
+    return out
+
+
 def synth_params(params: dict) -> SynthParams:
-    """The ``synth`` section as :class:`SynthParams`."""
-    return SynthParams(**{k: (tuple(v) if isinstance(v, list) else v)
-                          for k, v in params["synth"].items()})
+    """The ``synth`` section as :class:`SynthParams` (subjects from ``cohort.subjects``)."""
+    kw = {k: (tuple(v) if isinstance(v, list) else v) for k, v in params["synth"].items()}
+    return SynthParams(n_subjects=max(cohort_subjects(params)), **kw)

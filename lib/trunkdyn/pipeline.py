@@ -22,7 +22,7 @@ from . import stability as st
 from .errors import InputError
 from .io import read_recording
 from .io.atomic import atomic_path, write_text_atomic
-from .params import load_params, synth_params
+from .params import cohort_subjects, load_params, synth_params
 from .stats import FACTORS, LEVELS, cell_summary, rm_anova, tukey_interaction
 from .synth.cohort import conditions, trial_name, write_cohort
 
@@ -129,7 +129,7 @@ def synth_stage(out_dir, params: dict) -> dict:
     """Write the SYNTHETIC cohort and its ground truth ``truth.csv`` into ``out_dir``."""
     sp = synth_params(params)
     out = Path(out_dir)
-    rows = write_cohort(out, sp)
+    rows = write_cohort(out, sp, subjects=cohort_subjects(params))
     table = pd.DataFrame(rows)
     text = ("# SYNTHETIC cohort ground truth (trunkdyn.synth); lambda_true: local divergence "
             "rate of the generating model, 1/s\n" + table.to_csv(index=False))

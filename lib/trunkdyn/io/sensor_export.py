@@ -170,7 +170,7 @@ def write_sensor_export(path: str | os.PathLike, time, t10, s1, *, header: dict 
     table = np.column_stack([np.asarray(time, float), np.asarray(t10, float).reshape(n, 9),
                              np.asarray(s1, float).reshape(n, 9)])
     buf = _io.StringIO()
-    fmt = ["%.4f"] + [f"%.{decimals}f"] * 18
+    fmt = ["%.6f"] + [f"%.{decimals}f"] * 18
     np.savetxt(buf, table, fmt=fmt, delimiter="\t")
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(lines) + "\n" + buf.getvalue(), encoding="utf-8")

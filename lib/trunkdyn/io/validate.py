@@ -59,6 +59,12 @@ def check_time(time: np.ndarray, fs: float, *, source: str, frame_label) -> None
             source=source, where=frame_label(k),
         )
     nominal = 1.0 / fs
+    median = float(np.median(step))
+    if abs(1.0 / median - fs) > RATE_TOL * fs:
+        raise InputError(
+            f"sampling rate is {1.0 / median:.4g} Hz, expected {fs:g} Hz",
+            source=source,
+        )
     gaps = np.flatnonzero(step > GAP_FACTOR * nominal)
     if gaps.size:
         k = gaps[0] + 1
@@ -66,12 +72,6 @@ def check_time(time: np.ndarray, fs: float, *, source: str, frame_label) -> None
             f"gap in the recording: {step[k - 1]:.6g} s between frames where "
             f"{nominal:.6g} s is expected ({gaps.size} gap(s) in all)",
             source=source, where=frame_label(k),
-        )
-    measured = (time.size - 1) / (time[-1] - time[0])
-    if abs(measured - fs) > RATE_TOL * fs:
-        raise InputError(
-            f"sampling rate is {measured:.4g} Hz, expected {fs:g} Hz",
-            source=source,
         )
 
 

@@ -164,7 +164,7 @@ def simulate_trial(p: SynthParams, subject: int, fatigue: str, task: str, pelvis
     t = np.arange(n) / p.fs_hz
     lam = true_lambda(p, subject, fatigue, task, pelvis)
     period = sub["period_s"]
-    phi0 = 2 * np.pi * rng.uniform(0.1, 0.9)
+    phi0 = 0.0  # each trial starts upright, on a metronome beat
     phase = 2 * np.pi * t / period + phi0 + _ou(rng, n, 1 / p.fs_hz, p.phase_sd, p.phase_tau)
     g = 0.5 * (1.0 - np.cos(phase))
     cycle = np.floor(phase / (2 * np.pi)).astype(int)

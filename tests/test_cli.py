@@ -1,0 +1,165 @@
+"""The trunkdyn command line: JSON keys, defaults, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from trunkdyn.io import write_sensor_export
+from trunkdyn.synth import SynthParams, write_cohort
+
+from .conftest import ROOT
+
+
+def _one_line_error(res, text):
+    assert res.returncode == 2, res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1, res.stderr
+    assert "Traceback" not in res.stderr
+    assert text in lines[0], lines[0]
+
+
+def test_lyapunov_json_matches_library(cli, tmp_path, lorenz_x):
+    from trunkdyn.stability import max_lyapunov
+
+    x = lorenz_x[:4000]
+    np.save(tmp_path / "x.npy", x)
+    res = cli("lyapunov", tmp_path / "x.npy", "--dt", "0.01", "--dim", "5", "--delay", "20",
+              "--horizon", "3", "--fit", "0.5", "2.5", "--json", "--curve", tmp_path / "c.csv")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    ref = max_lyapunov(x, dt=0.01, dim=5, delay=20, horizon=3.0, fit=(0.5, 2.5))
+    assert out["lambda_max"] == pytest.approx(ref.lambda_max, rel=1e-12)
+    assert out["delay"] == 20 and out["dimension"] == 5
+    curve = np.loadtxt(tmp_path / "c.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(curve[:, 1], ref.divergence, rtol=1e-9)
+
+
+def test_series_commands_read_stdin_and_csv(cli, tmp_path):
+    rng = np.random.default_rng(0)
+    x = np.sin(2 * np.pi * np.arange(6000) / 100) + 0.1 * rng.standard_normal(6000)
+    text = "\n".join(f"{v:.12g}" for v in x) + "\n"
+    res = cli("delay", "-", "--json", stdin=text)
+    assert res.returncode == 0, res.stderr
+    assert abs(json.loads(res.stdout)["delay"] - 25) <= 5
+    (tmp_path / "x.csv").write_text("x\n" + text)
+    res = cli("dimension", tmp_path / "x.csv", "--delay", "25", "--json")
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["dimension"] >= 2
+    res = cli("lyapunov", "-", "--json", stdin=text)  # dissertation defaults
+    out = json.loads(res.stdout)
+    assert out["dimension"] == 6 and out["delay"] == 30 and out["fit_s"] == [0.0, 1.5]
+    assert out["dt"] == pytest.approx(1 / 150)
+
+
+def test_defaults_are_the_dissertations(cli):
+    res = cli("lyapunov", "--help")
+    assert "default 6" in res.stdout and "200 ms" in res.stdout and "0 1.5" in res.stdout
+
+
+def test_trial_json(cli, synth_trial, tmp_path):
+    out_nc = tmp_path / "t.nc"
+    res = cli("trial", synth_trial, "--json", "--out", out_nc)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    for key in ("lambda_max", "delay", "dimension", "cycles_detected", "synthetic"):
+        assert key in out
+    assert out["synthetic"] is True
+    assert 0.3 < out["lambda_max"] < 2.0
+    import xarray as xr
+    with xr.open_dataset(out_nc, engine="scipy") as ds:
+        assert float(ds["lambda_max"]) == pytest.approx(out["lambda_max"])
+
+
+def test_anova_json_published(cli):
+    res = cli("anova", ROOT / "data/published/appendix_c_lambda.csv", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["fatigue"]["F"] == pytest.approx(13.948, abs=5e-4)
+    assert out["task:pelvis"]["p"] == pytest.approx(0.047, abs=5e-4)
+
+
+def _good_file(tmp_path, n=400):
+    from scipy.spatial.transform import Rotation
+    m = Rotation.random(n, random_state=np.random.default_rng(0)).as_matrix()
+    p = tmp_path / "good.exp"
+    write_sensor_export(p, np.arange(n) / 100.0, m, m)
+    return p
+
+
+def _mutate(path, line_no, fn, name):
+    lines = path.read_text().splitlines()
+    lines[line_no - 1] = fn(lines[line_no - 1])
+    out = path.with_name(name)
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+@pytest.mark.parametrize("case, message", [
+    ("truncated", "line 409: has"),
+    ("non_numeric", "line 30: column 3 is not a number"),
+    ("nan", "line 31: column 4 is 'nan'"),
+    ("columns", "line 12: has 18 columns, expected 19"),
+    ("orthonormal", "line 40: T10 rotation matrix is not orthonormal"),
+    ("rate", "sampling rate is 50 Hz, expected 100 Hz"),
+])
+def test_bad_sensor_files(cli, tmp_path, case, message):
+    good = _good_file(tmp_path)
+    if case == "truncated":
+        text = good.read_text()
+        bad = tmp_path / "bad.exp"
+        bad.write_text(text[:-60])
+    elif case == "non_numeric":
+        bad = _mutate(good, 30, lambda s: "\t".join(s.split("\t")[:2] + ["x1"] + s.split("\t")[3:]), "bad.exp")
+    elif case == "nan":
+        bad = _mutate(good, 31, lambda s: "\t".join(s.split("\t")[:3] + ["nan"] + s.split("\t")[4:]), "bad.exp")
+    elif case == "columns":
+        bad = _mutate(good, 12, lambda s: "\t".join(s.split("\t")[:-1]), "bad.exp")
+    elif case == "orthonormal":
+        bad = _mutate(good, 40, lambda s: "\t".join(c if not 1 <= k <= 3 else "0.9"
+                                                   for k, c in enumerate(s.split("\t"))), "bad.exp")
+    else:
+        from scipy.spatial.transform import Rotation
+        m = Rotation.random(400, random_state=np.random.default_rng(0)).as_matrix()
+        bad = tmp_path / "bad.exp"
+        write_sensor_export(bad, np.arange(400) / 50.0, m, m)
+    out = tmp_path / "out.nc"
+    res = cli("trial", bad, "--out", out)
+    _one_line_error(res, message)
+    assert "bad.exp" in res.stderr
+    assert not out.exists() and not list(tmp_path.glob(".out.nc*"))
+
+
+def test_fewer_than_thirty_cycles(cli, tmp_path):
+    p = SynthParams(duration_s=40.0)
+    rows = write_cohort(tmp_path, p, subjects=[1], trials=[("before", "symmetric", "free", 1)])
+    out = tmp_path / "o.nc"
+    res = cli("trial", tmp_path / rows[0]["path"], "--out", out)
+    _one_line_error(res, "complete movement cycles, need at least 30")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("values, message", [
+    (np.ones(6000), "constant"),
+    (np.sin(np.arange(300) / 5.0), "too short"),
+])
+def test_bad_series(cli, tmp_path, values, message):
+    np.save(tmp_path / "x.npy", values)
+    curve = tmp_path / "curve.csv"
+    res = cli("lyapunov", tmp_path / "x.npy", "--curve", curve)
+    _one_line_error(res, message)
+    assert not curve.exists()
+
+
+def test_missing_file_and_bad_params(cli, tmp_path):
+    _one_line_error(cli("lyapunov", tmp_path / "none.csv"), "no such file")
+    bad = tmp_path / "params.yaml"
+    bad.write_text("stability:\n  dim: six\n")
+    _one_line_error(cli("synth", "--out", tmp_path / "o", "--params", bad), "stability.dim")
+    bad.write_text("stability:\n  dimm: 6\n")
+    _one_line_error(cli("synth", "--out", tmp_path / "o", "--params", bad), "unknown parameter 'stability.dimm'")
+    bad.write_text("stability: [1, 2\n")
+    _one_line_error(cli("synth", "--out", tmp_path / "o", "--params", bad), "not valid YAML")
+    assert not (tmp_path / "o").exists()

@@ -1,0 +1,87 @@
+"""End to end on the SYNTHETIC cohort: sensor files → λmax → ANOVA recovers fatigue."""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from trunkdyn import pipeline
+from trunkdyn.params import load_params
+from trunkdyn.stats import rm_anova
+from trunkdyn.synth import SynthParams, write_cohort
+
+
+@pytest.fixture(scope="module")
+def cohort(tmp_path_factory):
+    """The full 160-trial SYNTHETIC cohort, analysed on 2 processes."""
+    raw = tmp_path_factory.mktemp("cohort")
+    truth = write_cohort(raw, SynthParams())
+    df = pipeline.analyze_cohort(raw, workers=2)
+    return raw, truth, df
+
+
+def test_full_cohort_recovers_built_in_fatigue_effect(cohort):
+    _, truth, df = cohort
+    assert len(df) == 160 and df.subject.nunique() == 10
+    table = rm_anova(df, "lambda_max")
+    means = df.groupby("fatigue").lambda_max.mean()
+    assert means["after"] > means["before"]           # fatigue lowers stability
+    assert table.loc["fatigue", "p"] < 0.05
+    # No task or pelvis effect was built in; none should be found at α = 0.05 / 6.
+    for eff in ("task", "pelvis", "fatigue:task", "fatigue:pelvis"):
+        assert table.loc[eff, "p"] > 0.05 / 6, eff
+
+
+def test_estimate_tracks_ground_truth(cohort):
+    """Across subjects, λmax rises with the generating λ_local (Spearman ρ > 0)."""
+    import pandas as pd
+    from scipy.stats import spearmanr
+
+    _, truth, df = cohort
+    t = pd.DataFrame(truth)
+    m = df.merge(t, on=["subject", "fatigue", "task", "pelvis", "replicate"])
+    per_cell = m.groupby(["subject", "fatigue"])[["lambda_max", "lambda_true"]].mean()
+    rho = spearmanr(per_cell.lambda_true, per_cell.lambda_max).statistic
+    assert rho > 0.3
+
+
+def test_workers_do_not_change_results(cohort, tmp_path):
+    raw, _, df = cohort
+    sub = tmp_path / "raw"
+    (sub / "S02").mkdir(parents=True)
+    for f in sorted((raw / "S02").glob("*.exp"))[:4]:
+        (sub / "S02" / f.name).write_bytes(f.read_bytes())
+    serial = pipeline.analyze_cohort(sub, workers=1)
+    ref = df[df.subject == "S02"].set_index(["fatigue", "task", "pelvis", "replicate"])
+    for _, row in serial.iterrows():
+        key = (row.fatigue, row.task, row.pelvis, row.replicate)
+        assert row.lambda_max == ref.loc[key, "lambda_max"]  # bit-identical
+
+
+def test_stage_functions_and_byte_identical_reruns(tmp_path):
+    params = load_params()
+    params["cohort"]["subjects"] = ["S01", "S02"]
+    raw = tmp_path / "raw"
+    pipeline.synth_stage(raw, params)
+    assert (raw / "truth.csv").read_text().startswith("# SYNTHETIC")
+    for s, (f, t, p) in itertools.product(("S01", "S02"), itertools.product(
+            ("before", "after"), ("symmetric", "asymmetric"), ("constrained", "free"))):
+        pipeline.trials_stage(raw, s, f"{f}_{t}_{p}", tmp_path / "trials", params)
+    first = hashlib.sha256((tmp_path / "trials/S01/after_asymmetric_free_r2.nc").read_bytes()).digest()
+    pipeline.trials_stage(raw, "S01", "after_asymmetric_free", tmp_path / "trials", params)
+    again = hashlib.sha256((tmp_path / "trials/S01/after_asymmetric_free_r2.nc").read_bytes()).digest()
+    assert first == again
+    ds = pipeline.aggregate(tmp_path / "trials", tmp_path / "stability.nc")
+    assert dict(ds.sizes) == {"subject": 2, "fatigue": 2, "task": 2, "pelvis": 2, "replicate": 2}
+    assert ds.attrs["synthetic"] == 1
+    with xr.open_dataset(tmp_path / "stability.nc", engine="scipy") as back:
+        np.testing.assert_array_equal(back["lambda_max"].values, ds["lambda_max"].values)
+        df = pipeline.dataset_to_trials(back.load())
+    report = pipeline.anova_report(df)
+    assert set(report["lambda_max"]["effects"]) >= {"fatigue", "task", "pelvis", "task:pelvis"}
+    json.dumps(report)  # JSON-serialisable

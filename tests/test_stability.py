@@ -1,0 +1,138 @@
+"""Stability estimators against analytic cases, a second method and nolds.lyap_r."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from trunkdyn.errors import InputError
+from trunkdyn.stability import (ami, ami_delay, embed, fnn, fnn_dimension, max_lyapunov,
+                                mean_period, nearest_neighbors)
+
+LORENZ_LAMBDA = 0.9056  # Sprott (2003), Table A.1: σ=10, ρ=28, β=8/3, per time unit
+
+
+def test_embed_matches_definition():
+    x = np.arange(20.0)
+    y = embed(x, 3, 4)
+    assert y.shape == (20 - 8, 3)
+    for i in (0, 5, 11):
+        assert list(y[i]) == [x[i], x[i + 4], x[i + 8]]
+
+
+def test_nearest_neighbors_is_exact_against_brute_force():
+    rng = np.random.default_rng(3)
+    # A slow random walk: temporal neighbours are the closest points, which exercises the
+    # re-query path of the k-d tree search.
+    pts = np.cumsum(rng.standard_normal((700, 3)) * 0.05, axis=0)
+    w = 40
+    idx, dist = nearest_neighbors(pts, w)
+    full = np.linalg.norm(pts[:, None, :] - pts[None, :, :], axis=-1)
+    i = np.arange(len(pts))
+    full[np.abs(i[:, None] - i[None, :]) <= w] = np.inf
+    np.testing.assert_allclose(dist, full.min(axis=1), rtol=0, atol=1e-12)
+    assert np.all(np.abs(idx - i) > w)
+
+
+def test_lorenz_lambda_matches_literature(lorenz_x):
+    delay = ami_delay(lorenz_x).delay
+    r = max_lyapunov(lorenz_x, dt=0.01, dim=5, delay=delay, horizon=4.0, fit=(0.5, 3.5))
+    assert r.lambda_max == pytest.approx(LORENZ_LAMBDA, rel=0.05)
+    assert r.time.shape == r.divergence.shape == (401,)
+    assert r.divergence[-1] > r.divergence[0]
+
+
+def test_lorenz_dimension_and_delay(lorenz_x):
+    delay = ami_delay(lorenz_x)
+    assert delay.criterion == "first minimum"
+    # The Lorenz attractor (fractal dimension 2.06) needs 3 delay coordinates.
+    assert fnn_dimension(lorenz_x, delay=delay.delay).dimension == 3
+
+
+def test_noisy_periodic_signal_has_lambda_near_zero():
+    rng = np.random.default_rng(0)
+    t = np.arange(6000)
+    x = np.sin(2 * np.pi * t / 300) + 0.05 * rng.standard_normal(t.size)
+    r = max_lyapunov(x)
+    assert abs(r.lambda_max) < 0.06  # Lorenz-like chaos at this dt would give ~0.9 /s
+    assert r.theiler == mean_period(x)
+
+
+def test_agrees_with_nolds_lyap_r(lorenz_x):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import nolds
+    x = lorenz_x[:3000]
+    w = mean_period(x)
+    ours = max_lyapunov(x, dt=0.01, dim=6, delay=12, theiler=w, horizon=1.0, fit=(0, 1.0))
+    ref, (ks, curve, _) = nolds.lyap_r(x, emb_dim=6, lag=12, min_tsep=w, tau=0.01,
+                                       trajectory_len=101, fit="poly", fit_offset=0,
+                                       debug_data=True)
+    np.testing.assert_allclose(ours.divergence, curve, rtol=0, atol=1e-12)
+    assert ours.lambda_max == pytest.approx(ref, rel=1e-10)
+
+
+def test_ami_matches_histogram2d():
+    rng = np.random.default_rng(5)
+    x = np.cumsum(rng.standard_normal(3000))
+    curve = ami(x, 10, bins=16)
+    edges = np.linspace(x.min(), x.max(), 17)
+    for lag in (0, 3, 10):
+        h, _, _ = np.histogram2d(x[: x.size - lag], x[lag:], bins=[edges, edges])
+        p = h / h.sum()
+        pa, pb = p.sum(1), p.sum(0)
+        nz = p > 0
+        ref = np.sum(p[nz] * np.log(p[nz] / np.outer(pa, pb)[nz]))
+        assert curve[lag] == pytest.approx(ref, rel=1e-12)
+
+
+def test_ami_delay_of_noisy_sine_is_a_quarter_period():
+    rng = np.random.default_rng(0)
+    t = np.arange(6000)
+    x = np.sin(2 * np.pi * t / 100) + 0.1 * rng.standard_normal(t.size)
+    assert abs(ami_delay(x).delay - 25) <= 5
+
+
+def test_fnn_of_a_limit_cycle_is_two():
+    # A noise-free loop with an irrational period in samples, so that no two cycles are
+    # sampled at the same phases: a closed curve needs two delay coordinates.
+    t = np.arange(6000)
+    period = 100 * np.sqrt(2) / 1.4
+    x = np.sin(2 * np.pi * t / period) + 0.5 * np.sin(4 * np.pi * t / period + 1)
+    frac = fnn(x, 25)
+    assert frac[0] > 0.5          # one coordinate cannot unfold a loop
+    assert fnn_dimension(x, delay=25).dimension == 2
+
+
+@pytest.mark.parametrize("bad, message", [
+    (np.ones(5000), "constant"),
+    (np.r_[np.sin(np.arange(4000) / 10), np.nan], "non-finite"),
+    (np.sin(np.arange(500) / 10), "too short"),
+])
+def test_bad_series_raise_specific_errors(bad, message):
+    with pytest.raises(InputError, match=message):
+        max_lyapunov(bad)
+
+
+def test_bad_parameters_raise():
+    x = np.sin(np.arange(6000) / 30.0) + np.random.default_rng(0).normal(0, .01, 6000)
+    with pytest.raises(InputError, match="fit window"):
+        max_lyapunov(x, fit=(1.0, 0.5))
+    with pytest.raises(InputError, match="after the horizon"):
+        max_lyapunov(x, horizon=1.0, fit=(0, 1.5))
+    with pytest.raises(InputError, match="integer"):
+        max_lyapunov(x, dim=0)
+    with pytest.raises(InputError, match="shorter than the embedding"):
+        embed(np.arange(10.0), 6, 2)
+
+
+def test_lambda_per_cycle_and_dataset():
+    rng = np.random.default_rng(1)
+    x = np.sin(np.arange(6000) * 2 * np.pi / 300) + 0.05 * rng.standard_normal(6000)
+    r = max_lyapunov(x, cycle_period=2.0)
+    assert r.lambda_per_cycle == pytest.approx(2.0 * r.lambda_max)
+    ds = r.to_dataset()
+    assert ds["divergence"].dims == ("lag_time",)
+    assert ds.attrs["lambda_max"] == r.lambda_max
