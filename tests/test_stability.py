@@ -136,3 +136,17 @@ def test_lambda_per_cycle_and_dataset():
     ds = r.to_dataset()
     assert ds["divergence"].dims == ("lag_time",)
     assert ds.attrs["lambda_max"] == r.lambda_max
+
+
+def test_ami_delay_early_stop_equals_full_search(lorenz_x):
+    """Growing the lag range in blocks finds the same minimum as a search over all lags."""
+    from scipy.ndimage import uniform_filter1d
+
+    rng = np.random.default_rng(7)
+    t = np.arange(6000)
+    for x in (lorenz_x, np.sin(2 * np.pi * t / 300) + 0.1 * rng.standard_normal(t.size)):
+        full = uniform_filter1d(ami(x, 1000), 9, mode="nearest")
+        first = np.flatnonzero((full[1:-1] < full[:-2]) & (full[1:-1] <= full[2:]))[0] + 1
+        res = ami_delay(x)
+        assert res.delay == first
+        np.testing.assert_array_equal(res.ami, ami(x, res.lags[-1]))

@@ -203,6 +203,10 @@ def anova_report(df: pd.DataFrame, measures=("lambda_max", "dimension")) -> dict
     for dv in measures:
         if dv not in df.columns:
             continue
+        if df[dv].nunique() < 2:
+            report[dv] = {"effects": {}, "note": f"{dv} is the same in every trial "
+                          f"({df[dv].iloc[0]}); its ANOVA is undefined"}
+            continue
         table = rm_anova(df, dv)
         entry = {"effects": {eff: {"F": float(r.F), "p": float(r.p), "df_num": int(r.df_num),
                                    "df_den": int(r.df_den)} for eff, r in table.iterrows()}}

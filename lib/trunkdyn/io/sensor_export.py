@@ -132,7 +132,7 @@ def read_sensor_export(path: str | os.PathLike, *, fs: float | None = None,
     t10 = values[:, 1:10].reshape(nframes, 3, 3)
     s1 = values[:, 10:19].reshape(nframes, 3, 3)
     extra = {"format": "sensor export (Appendix B)"}
-    for key in ("subject", "condition", "seed", "generator"):
+    for key in ("subject", "condition", "seed", "generator", "note", "lambda_true_per_s"):
         if key in attrs:
             extra[key] = attrs[key]
     extra["synthetic"] = int(attrs.get("synthetic", "0").strip() in ("1", "true", "yes"))

@@ -64,7 +64,7 @@ class DelayResult:
         ``"first minimum"``, or ``"1/e"`` when the curve has no minimum up to ``max_lag``
         and the first lag where I(τ) ≤ I(0)/e is used instead.
     lags : ndarray
-        0..max_lag.
+        The lags computed, 0..L (L ≤ max_lag: as far as the search needed).
     ami : ndarray
         The AMI curve, nats.
     """
@@ -87,7 +87,8 @@ def ami_delay(x, *, max_lag: int | None = None, bins: int = AMI_BINS,
     x : array (N,)
         The series.
     max_lag : int, optional
-        Largest lag examined, samples (default ``min(N // 4, 1000)``).
+        Largest lag examined, samples (default ``min(N // 4, 1000)``). Lags are computed
+        only as far as needed to fix the first minimum (at least 128).
     bins : int
         Histogram partitions (default :data:`AMI_BINS`).
     smooth : int
@@ -101,12 +102,21 @@ def ami_delay(x, *, max_lag: int | None = None, bins: int = AMI_BINS,
     x = as_series(x)
     if max_lag is None:
         max_lag = max(2, min(x.size // 4, 1000))
-    curve = ami(x, max_lag, bins=bins)
     smooth = _check_int(smooth, "smoothing width", 1)
-    sm = uniform_filter1d(curve, smooth, mode="nearest") if smooth > 1 else curve
-    interior = np.flatnonzero((sm[1:-1] < sm[:-2]) & (sm[1:-1] <= sm[2:])) + 1
-    if interior.size:
-        delay, criterion = int(interior[0]), "first minimum"
+    # Lags are computed in growing blocks until the first minimum is certain: the smoothed
+    # value at lag j depends on lags up to j + smooth // 2, so a minimum at m is final once
+    # lag m + 1 + smooth // 2 is known. The result equals a search over all max_lag lags.
+    lag = min(max_lag, 128)
+    while True:
+        curve = ami(x, lag, bins=bins)
+        sm = uniform_filter1d(curve, smooth, mode="nearest") if smooth > 1 else curve
+        interior = np.flatnonzero((sm[1:-1] < sm[:-2]) & (sm[1:-1] <= sm[2:])) + 1
+        exact = interior[interior + 1 + smooth // 2 <= lag] if lag < max_lag else interior
+        if exact.size or lag >= max_lag:
+            break
+        lag = min(max_lag, 2 * lag)
+    if exact.size:
+        delay, criterion = int(exact[0]), "first minimum"
     else:
         below = np.flatnonzero(curve <= curve[0] / np.e)
         if not below.size:
@@ -114,4 +124,4 @@ def ami_delay(x, *, max_lag: int | None = None, bins: int = AMI_BINS,
                              f"to 1/e of its start within {max_lag} lags; give a larger "
                              "maximum lag or choose the delay by hand")
         delay, criterion = int(below[0]), "1/e"
-    return DelayResult(delay=delay, criterion=criterion, lags=np.arange(max_lag + 1), ami=curve)
+    return DelayResult(delay=delay, criterion=criterion, lags=np.arange(lag + 1), ami=curve)

@@ -74,7 +74,7 @@ def mean_period(x) -> int:
     return int(np.ceil(1.0 / ((freq[1:] * spec[1:]).sum() / total)))
 
 
-def nearest_neighbors(points: np.ndarray, theiler: int, *, k0: int = 8,
+def nearest_neighbors(points: np.ndarray, theiler: int, *, k0: int = 2,
                       chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
     """Exact nearest neighbour of every point among points more than ``theiler`` samples away.
 

@@ -1,0 +1,309 @@
+"""Execute the study notebooks reproducibly: papermill → stripped .ipynb → offline HTML.
+
+:func:`run_notebook` runs a notebook with papermill (parameters injected after the cell
+tagged ``parameters``), removes everything that changes from run to run (timestamps,
+durations, the papermill and Python versions, the environment, widget state, randomly
+generated cell ids) and writes the executed notebook and a self-contained HTML rendering,
+each atomically. Rerunning a notebook on the same inputs gives byte-identical files, so DVC
+can cache them.
+
+Figures. The notebooks call :func:`setup_figures` once and draw every figure with
+:func:`show_figure`: matplotlib's Agg backend, a fixed ``svg.hashsalt`` and PNGs written
+without the ``Software`` metadata chunk, displayed as image outputs. Nothing in a PNG then
+depends on the run (Agg rendering is deterministic). The kernel is started with
+``MPLBACKEND=Agg`` and ``PYTHONHASHSEED=0`` as well, so notebooks that do not call
+:func:`setup_figures` still never open a GUI and iterate over sets in a fixed order.
+
+HTML. nbconvert's ``lab`` template, with the blocks that load require.js, MathJax,
+mermaid.js and the widget manager from a CDN left out: the page loads no script from the
+network (equations stay as their LaTeX source). Images are embedded as data URIs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import io
+import os
+from pathlib import Path
+from typing import Iterator
+
+from .errors import InputError
+from .io.atomic import atomic_path
+
+__all__ = ["run_notebook", "strip_volatile", "to_html", "setup_figures", "show_figure",
+           "figure_png", "SVG_HASHSALT", "FIGURE_DPI", "KERNEL_ENV"]
+
+#: Salt of the ids matplotlib writes into SVG files (random per process otherwise).
+SVG_HASHSALT = "trunkdyn"
+#: Resolution of the figures displayed by :func:`show_figure`, dots per inch.
+FIGURE_DPI = 100
+
+#: Environment of the kernel process during :func:`run_notebook`.
+KERNEL_ENV = {"MPLBACKEND": "Agg", "PYTHONHASHSEED": "0"}
+
+#: papermill entries of the notebook metadata that change from run to run.
+_NB_VOLATILE = ("start_time", "end_time", "duration", "environment_variables", "version")
+#: papermill entries of each cell's metadata that change from run to run.
+_CELL_VOLATILE = ("start_time", "end_time", "duration")
+#: Id of the cell papermill injects (it would otherwise get a random id).
+INJECTED_ID = "injected-parameters"
+
+# The lab template without the blocks that pull scripts from a CDN.
+_OFFLINE_TEMPLATE_NAME = "trunkdyn_offline.html.j2"
+_OFFLINE_TEMPLATE = """{%- extends 'index.html.j2' -%}
+{%- block html_head_js -%}{%- endblock html_head_js -%}
+{%- block html_head_js_mathjax -%}{%- endblock html_head_js_mathjax -%}
+{%- block html_head_js_mermaidjs -%}{%- endblock html_head_js_mermaidjs -%}
+{%- block jupyter_widgets -%}{%- endblock jupyter_widgets -%}
+"""
+
+
+# --------------------------------------------------------------------------- figures
+
+def setup_figures(dpi: int = FIGURE_DPI) -> None:
+    """Make matplotlib deterministic and GUI-free for a notebook (call once, first).
+
+    Selects the Agg backend, fixes ``svg.hashsalt`` and the figure resolution, and turns
+    on constrained layout (titles and labels of multi-panel figures do not overlap).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    matplotlib.rcParams["svg.hashsalt"] = SVG_HASHSALT
+    matplotlib.rcParams["figure.dpi"] = dpi
+    matplotlib.rcParams["savefig.dpi"] = dpi
+    matplotlib.rcParams["figure.constrained_layout.use"] = True
+
+
+def figure_png(fig, *, dpi: int | None = None) -> bytes:
+    """PNG bytes of a matplotlib figure without run-dependent metadata."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi or fig.dpi, bbox_inches="tight",
+                metadata={"Software": None})
+    return buf.getvalue()
+
+
+def show_figure(fig, *, dpi: int | None = None, close: bool = True) -> None:
+    """Display ``fig`` as a deterministic PNG output (and close it)."""
+    from IPython.display import Image, display
+
+    data = figure_png(fig, dpi=dpi)
+    if close:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    display(Image(data=data, format="png"))
+
+
+
+# --------------------------------------------------------------------------- notebooks
+
+def _read_notebook(src: Path):
+    import nbformat
+
+    try:
+        nb = nbformat.read(src, as_version=4)
+    except FileNotFoundError:
+        raise InputError("no such notebook", source=str(src)) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, not a notebook", source=str(src)) from None
+    except Exception as exc:  # nbformat raises several types for malformed JSON
+        raise InputError(f"is not a readable Jupyter notebook ({exc})", source=str(src)) from None
+    # Cell ids: nbformat (and papermill) would give cells without one a random id.
+    if (nb.nbformat, nb.get("nbformat_minor", 0)) < (4, 5):
+        nb.nbformat_minor = 5
+    seen = set()
+    for i, cell in enumerate(nb.cells):
+        cid = cell.get("id")
+        if not cid or cid in seen:
+            cid = f"cell-{i}"
+            while cid in seen:
+                cid += "-"
+            cell["id"] = cid
+        seen.add(cid)
+    return nb
+
+
+def _check_parameters(nb, parameters: dict, name: str) -> None:
+    """Every injected name must be defined in the cell tagged ``parameters``."""
+    import papermill
+
+    if not any("parameters" in c.get("metadata", {}).get("tags", []) for c in nb.cells):
+        raise InputError("has no cell tagged 'parameters' to inject "
+                         f"{', '.join(sorted(parameters))} after", source=name)
+    known = papermill.inspect_notebook(copy.deepcopy(nb))
+    unknown = sorted(set(parameters) - set(known))
+    if unknown:
+        raise InputError(f"unknown parameter(s) {', '.join(unknown)}; the parameters cell "
+                         f"defines {', '.join(known) or 'none'}", source=name)
+
+
+def strip_volatile(nb, *, input_path: str | None = None, output_path: str | None = None):
+    """Remove what changes from run to run from an executed notebook (in place).
+
+    - notebook ``metadata.papermill``: ``start_time``, ``end_time``, ``duration``,
+      ``environment_variables``, ``version``; ``input_path``/``output_path`` set to the
+      given names (papermill records temporary paths otherwise);
+    - notebook ``metadata.widgets`` (widget state) and ``metadata.language_info.version``;
+    - each cell's ``metadata.papermill`` ``start_time``/``end_time``/``duration`` and
+      ``metadata.execution`` (nbclient's timestamps);
+    - the random id of the injected-parameters cell (set to ``injected-parameters``).
+
+    ``execution_count``, outputs, tags and everything else are kept, in their order.
+    """
+    md = nb.metadata
+    pm = md.get("papermill")
+    if pm is not None:
+        for key in _NB_VOLATILE:
+            pm.pop(key, None)
+        pm["input_path"] = input_path
+        pm["output_path"] = output_path
+    md.pop("widgets", None)
+    if "language_info" in md:
+        md["language_info"].pop("version", None)
+    for cell in nb.cells:
+        cm = cell.get("metadata", {})
+        cm.pop("execution", None)
+        cpm = cm.get("papermill")
+        if cpm is not None:
+            for key in _CELL_VOLATILE:
+                cpm.pop(key, None)
+        if INJECTED_ID in cm.get("tags", []):
+            cell["id"] = INJECTED_ID
+    return nb
+
+
+def to_html(nb, *, title: str) -> str:
+    """Self-contained HTML of a notebook: lab template, embedded images, no CDN scripts."""
+    from jinja2 import DictLoader
+    from nbconvert import HTMLExporter
+
+    exporter = HTMLExporter(template_name="lab",
+                            extra_loaders=[DictLoader({_OFFLINE_TEMPLATE_NAME: _OFFLINE_TEMPLATE})])
+    exporter.template_file = _OFFLINE_TEMPLATE_NAME
+    exporter.embed_images = True
+    body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
+    return body
+
+
+@contextlib.contextmanager
+def _environment(values: dict) -> Iterator[None]:
+    """Set environment variables (inherited by the kernel) and restore them afterwards."""
+    old = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _first_line(source: str) -> str:
+    for line in source.splitlines():
+        if line.strip():
+            return line.strip()[:80]
+    return ""
+
+
+def _execute(nb, name: str, parameters: dict | None, cwd, kernel_name: str):
+    import papermill
+    from jupyter_client.kernelspec import NoSuchKernel
+    from nbclient.exceptions import CellTimeoutError, DeadKernelError
+    from papermill.exceptions import PapermillException, PapermillExecutionError
+
+    try:
+        with _environment(KERNEL_ENV):
+            return papermill.execute_notebook(
+                nb, None, parameters=parameters or None, kernel_name=kernel_name,
+                cwd=None if cwd is None else str(cwd), progress_bar=False, log_output=False,
+                request_save_on_cell_execute=False)
+    except PapermillExecutionError as exc:
+        cell = exc.cell_index + 1
+        first = _first_line(exc.source or "")
+        raise InputError(f"cell {cell} (In [{exc.exec_count}]) failed: {exc.ename}: "
+                         f"{exc.evalue}" + (f" [cell begins: {first}]" if first else ""),
+                         source=name) from None
+    except NoSuchKernel:
+        raise InputError(f"no Jupyter kernel named {kernel_name!r}; install ipykernel in "
+                         "this environment (python -m ipykernel install --sys-prefix)",
+                         source=name) from None
+    except (DeadKernelError, CellTimeoutError) as exc:
+        raise InputError(f"execution stopped: {type(exc).__name__}: {exc}", source=name) from None
+    except PapermillException as exc:
+        raise InputError(f"could not be executed: {exc}", source=name) from None
+
+
+def run_notebook(src, out_ipynb, out_html=None, parameters: dict | None = None, cwd=None,
+                 kernel_name: str = "python3"):
+    """Execute a notebook with papermill and write it (and its HTML) reproducibly.
+
+    Parameters
+    ----------
+    src : path-like
+        The notebook to run.
+    out_ipynb : path-like
+        Where to write the executed notebook.
+    out_html : path-like, optional
+        Where to write its HTML rendering (lab template, no network scripts).
+    parameters : dict, optional
+        Values injected after the cell tagged ``parameters``; each name must be defined
+        there (a misspelt name is an error rather than silently ignored).
+    cwd : path-like, optional
+        Working directory of the kernel (e.g. the repository root, for the relative paths
+        of the notebooks' parameters). ``src`` and the outputs are taken relative to the
+        caller's working directory.
+    kernel_name : str
+        Jupyter kernel (default ``python3``: ipykernel of the running interpreter, as the
+        kernelspec's ``python`` is resolved to ``sys.executable``).
+
+    Returns
+    -------
+    nbformat.NotebookNode
+        The executed, stripped notebook.
+
+    Raises
+    ------
+    InputError
+        Missing or unreadable notebook, unknown parameter, missing kernel, or a cell that
+        raised (the message names the notebook, the cell and its error). No output file
+        is written then; existing outputs are left untouched.
+    """
+    import nbformat
+
+    src = Path(src)
+    name = src.name
+    if cwd is not None and not Path(cwd).is_dir():
+        raise InputError("working directory does not exist", source=str(cwd))
+    out_ipynb = Path(out_ipynb).absolute()
+    out_html = None if out_html is None else Path(out_html).absolute()
+    nb = _read_notebook(src)
+    parameters = dict(parameters or {})
+    if parameters:
+        _check_parameters(nb, parameters, name)
+    nb = _execute(nb, name, parameters, cwd, kernel_name)
+    strip_volatile(nb, input_path=str(src), output_path=out_ipynb.name)
+    text = nbformat.writes(nb)
+    if not text.endswith("\n"):
+        text += "\n"
+    html = None if out_html is None else to_html(nb, title=src.stem)
+    mode = _file_mode()
+    with atomic_path(out_ipynb) as tmp_nb:
+        tmp_nb.write_text(text, encoding="utf-8")
+        tmp_nb.chmod(mode)
+        if html is not None:
+            with atomic_path(out_html) as tmp_html:
+                tmp_html.write_text(html, encoding="utf-8")
+                tmp_html.chmod(mode)
+    return nb
+
+
+def _file_mode() -> int:
+    """Permissions of a newly created file under the current umask (the temporary files of
+    ``atomic_path`` are created 0600 by ``mkstemp``; reports are meant to be shared)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask

@@ -1,0 +1,197 @@
+"""trunkdyn.notebook.run_notebook: parameters, byte-identical reruns, offline HTML, errors."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+from trunkdyn.errors import InputError
+from trunkdyn.notebook import run_notebook
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = ROOT / "notebooks"
+
+# A script element that loads its code from the network.
+REMOTE_SCRIPT = re.compile(r"<script[^>]*\bsrc\s*=\s*['\"]?(https?:)?//", re.I)
+
+
+def _write(path: Path, cells, *, parameters: str | None = None) -> Path:
+    nb = new_notebook()
+    if parameters is not None:
+        cell = new_code_cell(parameters)
+        cell.metadata["tags"] = ["parameters"]
+        cells = [cell, *cells]
+    nb.cells = cells
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3",
+                                 "language": "python"}
+    nbformat.write(nb, path)
+    return path
+
+
+def _tiny(tmp: Path) -> Path:
+    return _write(tmp / "tiny.ipynb", [
+        new_markdown_cell("# Tiny notebook with $x^2$"),
+        new_code_cell("import os\nprint('cwd', os.getcwd())\nprint('answer', a * 2, label)"),
+        new_code_cell(
+            "import matplotlib.pyplot as plt\n"
+            "from trunkdyn.notebook import setup_figures, show_figure\n"
+            "setup_figures()\n"
+            "fig, ax = plt.subplots(figsize=(3, 2))\n"
+            "ax.plot([0, 1, 2], [0, a, 0])\n"
+            "ax.set_title(label)\n"
+            "show_figure(fig)"),
+        new_code_cell("import pandas as pd\npd.DataFrame({'a': [a, a + 1]})"),
+    ], parameters="a = 1\nlabel = 'default'")
+
+
+@pytest.fixture(scope="module")
+def tiny_runs(tmp_path_factory):
+    """The tiny notebook run twice with the same parameters into two directories."""
+    tmp = tmp_path_factory.mktemp("tiny")
+    src = _tiny(tmp)
+    work = tmp / "work"
+    work.mkdir()
+    outs = []
+    for k in (1, 2):
+        d = tmp / f"run{k}"
+        nb = run_notebook(src, d / "tiny.ipynb", d / "tiny.html",
+                          parameters={"a": 21, "label": "injected"}, cwd=work)
+        outs.append((d, nb))
+    return src, work, outs
+
+
+def test_parameters_are_injected_after_the_parameters_cell(tiny_runs):
+    _, work, outs = tiny_runs
+    d, nb = outs[0]
+    saved = nbformat.read(d / "tiny.ipynb", as_version=4)
+    tags = [c.metadata.get("tags", []) for c in saved.cells]
+    assert tags[0] == ["parameters"] and tags[1] == ["injected-parameters"]
+    assert saved.cells[1].id == "injected-parameters"
+    text = "".join(o.get("text", "") for c in saved.cells if c.cell_type == "code"
+                   for o in c.outputs if o.output_type == "stream")
+    assert "answer 42 injected" in text
+    assert f"cwd {work}" in text
+    assert saved.metadata.papermill["parameters"] == {"a": 21, "label": "injected"}
+    assert nb.cells[1].id == "injected-parameters"
+
+
+def test_reruns_are_byte_identical(tiny_runs):
+    _, _, outs = tiny_runs
+    (d1, _), (d2, _) = outs
+    for name in ("tiny.ipynb", "tiny.html"):
+        assert (d1 / name).read_bytes() == (d2 / name).read_bytes(), name
+    saved = json.loads((d1 / "tiny.ipynb").read_text(encoding="utf-8"))
+    pm = saved["metadata"]["papermill"]
+    for key in ("start_time", "end_time", "duration", "environment_variables", "version"):
+        assert key not in pm
+    for cell in saved["cells"]:
+        assert "execution" not in cell["metadata"]
+        assert not {"start_time", "end_time", "duration"} & set(cell["metadata"].get("papermill", {}))
+    images = [o for c in saved["cells"] if c["cell_type"] == "code" for o in c["outputs"]
+              if "image/png" in o.get("data", {})]
+    assert len(images) == 1
+    assert [c["execution_count"] for c in saved["cells"] if c["cell_type"] == "code"] == [1, 2, 3, 4, 5]
+    # no temporary names leak into the outputs
+    assert not list(d1.glob(".*"))
+
+
+def test_html_is_self_contained(tiny_runs):
+    _, _, outs = tiny_runs
+    html = (outs[0][0] / "tiny.html").read_text(encoding="utf-8")
+    assert not REMOTE_SCRIPT.search(html)
+    for cdn in ("require.js", "require.min.js", "mathjax", "mermaid", "cdnjs", "unpkg", "jsdelivr"):
+        assert cdn not in html.lower().split("</style>")[-1], cdn
+    assert "data:image/png;base64," in html
+    assert "<title>tiny</title>" in html
+    assert "answer 42 injected" in html
+
+
+def test_failing_cell_raises_input_error_and_writes_nothing(tmp_path):
+    src = _write(tmp_path / "broken.ipynb", [
+        new_code_cell("x = 1"),
+        new_code_cell("raise ValueError('boom at step two')"),
+        new_code_cell("print('never')"),
+    ])
+    out = tmp_path / "out"
+    with pytest.raises(InputError) as err:
+        run_notebook(src, out / "broken.ipynb", out / "broken.html")
+    msg = str(err.value)
+    assert "broken.ipynb" in msg
+    assert "ValueError: boom at step two" in msg
+    assert "cell 2" in msg
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_missing_notebook(tmp_path):
+    with pytest.raises(InputError, match="no such notebook"):
+        run_notebook(tmp_path / "absent.ipynb", tmp_path / "o.ipynb", tmp_path / "o.html")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_unknown_parameter_is_an_error(tmp_path):
+    src = _write(tmp_path / "p.ipynb", [new_code_cell("print(a)")], parameters="a = 1")
+    with pytest.raises(InputError, match="unknown parameter.*b"):
+        run_notebook(src, tmp_path / "o.ipynb", parameters={"b": 2})
+    nop = _write(tmp_path / "nop.ipynb", [new_code_cell("print(1)")])
+    with pytest.raises(InputError, match="no cell tagged 'parameters'"):
+        run_notebook(nop, tmp_path / "o.ipynb", parameters={"a": 2})
+    assert not (tmp_path / "o.ipynb").exists()
+
+
+def _outputs(nb):
+    text, images = [], 0
+    for c in nb.cells:
+        for o in c.get("outputs", []):
+            if o.output_type == "stream":
+                text.append(o.text)
+            elif "image/png" in o.get("data", {}):
+                images += 1
+            elif "text/plain" in o.get("data", {}):
+                text.append(o.data["text/plain"])
+    return "".join(text), images
+
+
+def test_notebook_02_reduced(tmp_path):
+    """Chapter 2's Lorenz example on a short series (the full run is marked slow)."""
+    nb = run_notebook(NOTEBOOKS / "02_stability_background.ipynb", tmp_path / "02.ipynb",
+                      tmp_path / "02.html", parameters={"n_samples": 3000}, cwd=ROOT)
+    text, images = _outputs(nb)
+    assert images == 5  # Figures 2.1-2.5
+    assert "λmax =" in text and "0.906" in text
+    html = (tmp_path / "02.html").read_text(encoding="utf-8")
+    assert not REMOTE_SCRIPT.search(html)
+
+
+@pytest.mark.slow
+def test_notebook_02_full(tmp_path):
+    nb = run_notebook(NOTEBOOKS / "02_stability_background.ipynb", tmp_path / "02.ipynb",
+                      tmp_path / "02.html", cwd=ROOT)
+    text, images = _outputs(nb)
+    assert images == 5
+    lam = float(re.search(r"λmax = ([0-9.]+) per time unit", text).group(1))
+    assert abs(lam - 0.906) / 0.906 < 0.10
+
+
+_NB03_INPUTS = ("data/synthetic/S01/before_symmetric_constrained_r1.exp", "results/stability.nc",
+                "results/stats/published.json", "results/stats/synthetic.json")
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not all((ROOT / p).exists() for p in _NB03_INPUTS),
+                    reason="notebook 03 needs the pipeline outputs (trunkdyn synth/trials/"
+                           "aggregate/stats)")
+def test_notebook_03(tmp_path):
+    nb = run_notebook(NOTEBOOKS / "03_fatigue_stability.ipynb", tmp_path / "03.ipynb",
+                      tmp_path / "03.html", cwd=ROOT)
+    text, images = _outputs(nb)
+    assert images >= 11
+    assert "identical to kinematics.preprocess: True" in text
+    assert "agrees with a fresh ANOVA" in text and ": True" in text
+    html = (tmp_path / "03.html").read_text(encoding="utf-8")
+    assert "SYNTHETIC" in html
+    assert not REMOTE_SCRIPT.search(html)
