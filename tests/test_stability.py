@@ -150,3 +150,12 @@ def test_ami_delay_early_stop_equals_full_search(lorenz_x):
         res = ami_delay(x)
         assert res.delay == first
         np.testing.assert_array_equal(res.ami, ami(x, res.lags[-1]))
+
+
+def test_fnn_early_stop_gives_the_same_dimension(lorenz_x):
+    full = fnn_dimension(lorenz_x, delay=18)
+    fast = fnn_dimension(lorenz_x, delay=18, full_curve=False)
+    assert fast.dimension == full.dimension
+    k = fast.dimension
+    np.testing.assert_array_equal(fast.fraction[:k], full.fraction[:k])
+    assert np.isnan(fast.fraction[k:]).all()

@@ -222,6 +222,8 @@ class Preprocessed:
         Duration of every detected cycle, s.
     outside_tolerance : list of int
         Indices of detected cycles whose duration is outside ``CYCLE_TOLERANCE``.
+    keep : int
+        Number of cycles kept.
     """
 
     x: np.ndarray
@@ -232,12 +234,13 @@ class Preprocessed:
     kept: tuple
     cycle_durations: np.ndarray
     outside_tolerance: list = field(default_factory=list)
+    keep: int = KEEP_CYCLES
 
     def summary(self) -> dict:
         """JSON-ready summary of the preprocessing."""
         return {
             "cycles_detected": int(len(self.bounds) - 1),
-            "cycles_kept": KEEP_CYCLES,
+            "cycles_kept": int(self.keep),
             "kept_start_s": float(self.time[self.kept[0]]),
             "kept_end_s": float(self.time[self.kept[1]]),
             "mean_cycle_s": float(np.mean(self.cycle_durations)) if len(self.cycle_durations) else None,
@@ -270,4 +273,4 @@ def preprocess(ds: xr.Dataset, *, method: str = "relative", cutoff: float = FILT
     x = angle_norm(resample_span(angles, start, stop, n_samples))
     return Preprocessed(x=x, span_s=float(time[stop] - time[start]), angles=angles, time=time,
                         bounds=bounds, kept=(start, stop), cycle_durations=durations,
-                        outside_tolerance=outside)
+                        outside_tolerance=outside, keep=keep)

@@ -66,7 +66,7 @@ def analyze_recording(ds: xr.Dataset, params: dict | None = None) -> xr.Dataset:
         theiler = st.mean_period(x)
     dim = st.fnn_dimension(x, delay=sp["delay_samples"], max_dim=sp["fnn_max_dim"],
                            rtol=sp["fnn_rtol"], atol=sp["fnn_atol"],
-                           threshold=sp["fnn_threshold"], theiler=theiler)
+                           threshold=sp["fnn_threshold"], theiler=theiler, full_curve=False)
     lyap = st.max_lyapunov(x, dt=sp["dt_s"], dim=sp["dim"], delay=sp["delay_samples"],
                            theiler=theiler, horizon=sp["horizon_s"], fit=tuple(sp["fit_s"]),
                            cycle_period=sp["cycle_period_s"])

@@ -26,7 +26,8 @@ FNN_MAX_DIM = 10
 
 
 def fnn(x, delay: int, *, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
-        atol: float = FNN_ATOL, theiler: int | None = None) -> np.ndarray:
+        atol: float = FNN_ATOL, theiler: int | None = None,
+        stop_below: float | None = None) -> np.ndarray:
     """Fraction of false nearest neighbours for dimensions d = 1..max_dim.
 
     A neighbour pair found in dimension d is false if either criterion of Kennel et al.
@@ -35,6 +36,9 @@ def fnn(x, delay: int, *, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
     ``theiler`` samples apart (default: the mean period), since on finely sampled
     trajectories the temporally adjacent sample is otherwise always the neighbour and is
     never false.
+
+    With ``stop_below``, dimensions after the first whose fraction is at or below it are
+    not computed (NaN in the result).
     """
     x = as_series(x)
     delay = _check_int(delay, "delay", 1)
@@ -42,7 +46,7 @@ def fnn(x, delay: int, *, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
     if theiler is None:
         theiler = mean_period(x)
     r_a = np.std(x)
-    out = np.empty(max_dim)
+    out = np.full(max_dim, np.nan)
     for d in range(1, max_dim + 1):
         m = x.size - d * delay
         if m <= 2 * theiler + 1:
@@ -57,6 +61,8 @@ def fnn(x, delay: int, *, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
             crit1 = np.where(r_d > 0, extra / r_d, np.where(extra > 0, np.inf, 0.0)) > rtol
         crit2 = np.sqrt(r_d**2 + extra**2) / r_a > atol
         out[d - 1] = np.mean(crit1 | crit2)
+        if stop_below is not None and out[d - 1] <= stop_below:
+            break
     return out
 
 
@@ -83,23 +89,26 @@ class DimensionResult:
 
     def to_dict(self) -> dict:
         return {"dimension": int(self.dimension), "criterion": self.criterion,
-                "fnn_fraction": [float(v) for v in self.fraction]}
+                "fnn_fraction": [None if np.isnan(v) else float(v) for v in self.fraction]}
 
 
 def fnn_dimension(x, *, delay: int, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
                   atol: float = FNN_ATOL, threshold: float = FNN_THRESHOLD,
-                  theiler: int | None = None) -> DimensionResult:
+                  theiler: int | None = None, full_curve: bool = True) -> DimensionResult:
     """Embedding dimension by global false nearest neighbours (Chapter 2, Fig. 2.3).
 
     The dissertation takes "the number of dimensions at which the false nearest neighbors
     are zero" (Ch. 2) or "a minimum" (Ch. 3): the first dimension whose fraction is at or
     below ``threshold``, or the dimension of the smallest fraction if none is.
+    ``full_curve=False`` stops after that dimension (same answer, the rest of the curve is
+    NaN), which is what the per-trial pipeline uses.
     """
-    frac = fnn(x, delay, max_dim=max_dim, rtol=rtol, atol=atol, theiler=theiler)
+    frac = fnn(x, delay, max_dim=max_dim, rtol=rtol, atol=atol, theiler=theiler,
+               stop_below=None if full_curve else threshold)
     ok = np.flatnonzero(frac <= threshold)
     if ok.size:
         dim, crit = int(ok[0]) + 1, "threshold"
     else:
-        dim, crit = int(np.argmin(frac)) + 1, "minimum"
+        dim, crit = int(np.nanargmin(frac)) + 1, "minimum"
     return DimensionResult(dimension=dim, criterion=crit, dims=np.arange(1, max_dim + 1),
                            fraction=frac)

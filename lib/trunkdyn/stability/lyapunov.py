@@ -97,19 +97,21 @@ def _steps(seconds: float, dt: float) -> int:
 
 
 def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int,
-                     delay: int, *, block: int = 128) -> np.ndarray:
+                     delay: int, *, block: int | None = None) -> np.ndarray:
     """⟨ln d_i(k)⟩ for k = 0..horizon over pairs (i, neighbor[i]) (Rosenstein eq. 10).
 
     ``d_i(k)`` is the Euclidean distance between delay vectors ``i + k`` and
     ``neighbor[i] + k`` of ``x`` (dimension ``dim``, delay ``delay``). It is computed from
     the squared differences of the scalar series, summed over the ``dim`` delayed
-    coordinates, ``block`` values of k at a time, so memory stays linear in the number of
-    pairs. Pairs whose distance at step k is exactly zero are left out of that step's mean
+    coordinates, ``block`` values of k at a time (default: as many as keep the working
+    array near 32 MB, at least 32), so memory stays linear in the number of pairs. Pairs whose distance at step k is exactly zero are left out of that step's mean
     (their logarithm is −∞).
     """
     x = np.asarray(x, dtype=float)
     n = neighbor.size
     span = (dim - 1) * delay
+    if block is None:
+        block = int(min(horizon + 1, max(32, 4_000_000 // max(n, 1) - span)))
     out = np.empty(horizon + 1)
     for k0 in range(0, horizon + 1, block):
         nk = min(block, horizon + 1 - k0)
