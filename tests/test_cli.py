@@ -163,3 +163,8 @@ def test_missing_file_and_bad_params(cli, tmp_path):
     bad.write_text("stability: [1, 2\n")
     _one_line_error(cli("synth", "--out", tmp_path / "o", "--params", bad), "not valid YAML")
     assert not (tmp_path / "o").exists()
+
+
+def test_usage_errors_are_one_line(cli):
+    _one_line_error(cli("lyapunov", "x.csv", "--dim", "abc"), "invalid int value")
+    _one_line_error(cli("nope"), "invalid choice")

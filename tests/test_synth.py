@@ -17,7 +17,7 @@ def _digest(path):
 def test_same_seed_same_bytes_and_trial_independence(tmp_path):
     trial = [("before", "symmetric", "free", 2)]
     a = write_cohort(tmp_path / "a", SynthParams(), subjects=[4], trials=trial)
-    b = write_cohort(tmp_path / "b", SynthParams(), subjects=[3, 4],
+    write_cohort(tmp_path / "b", SynthParams(), subjects=[3, 4],
                      trials=conditions())  # more trials around it
     pa = tmp_path / "a" / a[0]["path"]
     pb = tmp_path / "b" / a[0]["path"]

@@ -12,7 +12,6 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from . import __version__
 from .errors import InputError, TrunkdynError
@@ -39,10 +38,18 @@ def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True) -> Non
                        help="least-squares fit window, s (default 0 1.5, Appendix B)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with usage errors as one line on stderr (exit status 2)."""
+
+    def error(self, message):  # noqa: D102
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="trunkdyn", description=__doc__.splitlines()[0])
+    ap = _Parser(prog="trunkdyn", description=__doc__.splitlines()[0])
     ap.add_argument("--version", action="version", version=f"trunkdyn {__version__}")
-    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                            parser_class=_Parser)
 
     def cmd(name, help_):
         p = sub.add_parser(name, help=help_, description=help_)
@@ -122,7 +129,7 @@ def _emit(args, payload: dict, text: str) -> None:
 def run(args) -> int:
     from . import pipeline, stability as st
     from .io import read_series
-    from .io.atomic import atomic_path, write_text_atomic
+    from .io.atomic import write_text_atomic
     from .params import load_params
 
     c = args.command

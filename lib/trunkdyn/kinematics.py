@@ -43,7 +43,6 @@ import numpy as np
 import xarray as xr
 from scipy import signal
 from scipy.interpolate import CubicSpline
-from scipy.spatial.transform import Rotation
 
 from .errors import InputError
 

@@ -12,7 +12,6 @@ import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import xarray as xr
 
@@ -24,10 +23,11 @@ from .io import read_recording
 from .io.atomic import atomic_path, write_text_atomic
 from .params import cohort_subjects, load_params, synth_params
 from .stats import FACTORS, LEVELS, cell_summary, rm_anova, tukey_interaction
-from .synth.cohort import conditions, trial_name, write_cohort
+from .synth.cohort import write_cohort
 
 __all__ = ["analyze_recording", "analyze_trial", "write_netcdf", "synth_stage",
-           "trials_stage", "aggregate", "anova_report", "analyze_cohort", "parse_trial_name"]
+           "trials_stage", "aggregate", "dataset_to_trials", "anova_report", "analyze_cohort",
+           "parse_trial_name"]
 
 
 def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> None:
@@ -253,5 +253,3 @@ def analyze_cohort(raw_dir, params: dict | None = None, *, workers: int = 1) -> 
                      "dimension": dim, "delay": delay})
     return pd.DataFrame(rows)
 
-
-__all__ += ["dataset_to_trials", "conditions", "trial_name"]

@@ -15,7 +15,6 @@ import itertools
 import numpy as np
 import pandas as pd
 from scipy import stats as _st
-from statsmodels.stats.anova import AnovaRM
 
 from .errors import InputError
 
@@ -94,6 +93,8 @@ def rm_anova(df: pd.DataFrame, dv: str, *, within=FACTORS) -> pd.DataFrame:
         raise InputError("the repeated-measures ANOVA needs at least 2 subjects")
     if np.allclose(cells[dv].std(), 0):
         raise InputError(f"{dv} is the same in every cell; the ANOVA is undefined")
+    from statsmodels.stats.anova import AnovaRM  # imported here: slow, and only needed here
+
     table = AnovaRM(cells, dv, "subject", within=list(within)).fit().anova_table
     out = table.rename(columns={"F Value": "F", "Num DF": "df_num", "Den DF": "df_den",
                                 "Pr > F": "p"})

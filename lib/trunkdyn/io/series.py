@@ -7,7 +7,6 @@ file holding a 1-D array (or an (N, 1) array).
 
 from __future__ import annotations
 
-import io as _io
 import os
 import sys
 
