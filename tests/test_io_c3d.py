@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-
 import ezc3d
 import numpy as np
 import pytest
@@ -113,9 +111,10 @@ def test_rotation_section_rows_and_labels(tmp_path):
     np.testing.assert_allclose(ds["rotation"].sel(sensor="S1").values, s1, atol=1e-6)
 
 
-def test_custom_labels_and_first_frame(tmp_path):
+@pytest.mark.parametrize("kw", [{}, {"rotations": False}])
+def test_custom_labels_and_first_frame(tmp_path, kw):
     time, t10, s1 = _recording(t0=2.5)
-    write_c3d(tmp_path / "t.c3d", time, t10, s1)
+    write_c3d(tmp_path / "t.c3d", time, t10, s1, **kw)
     with pytest.raises(InputError):
         read_c3d(tmp_path / "t.c3d", t10="S1", s1="S1")
     ds = read_c3d(tmp_path / "t.c3d", t10="S1", s1="T10")  # swapped on purpose
@@ -148,7 +147,7 @@ def test_missing_rotation_label_falls_back_and_lists(tmp_path):
 
 
 @pytest.mark.parametrize("content", [
-    os.urandom(4096),
+    np.random.default_rng(0).bytes(4096),
     b"",
     b"time\tT10_R11\n0.00\t1.0\n" * 50,
     b"\x02\x50" + bytes(3000),
@@ -191,7 +190,9 @@ def test_nan_marker_frame_is_named(tmp_path, frame):
     with pytest.raises(InputError) as err:
         read_c3d(path)
     assert err.value.where == f"frame {frame + 1}"
-    assert "S1_X" in err.value.problem and "T10" not in err.value.problem
+    # O stays at the origin; X and Y are NaN: exactly those two are named as missing
+    assert "marker(s) S1_X, S1_Y missing" in err.value.problem
+    assert "T10" not in err.value.problem and "S1_O" not in err.value.problem
     assert f"frame {frame + 1}" in str(err.value)
 
 
@@ -246,3 +247,32 @@ def test_write_is_atomic_and_validates(tmp_path):
     assert list(tmp_path.iterdir()) == []
     write_c3d(path, time, t10, s1)
     assert [p.name for p in tmp_path.iterdir()] == ["t.c3d"]
+
+
+def test_inconsistent_parameter_section_is_input_error(tmp_path):
+    """A parameter record turned into a bogus group makes ezc3d 1.7 segfault; the reader
+    must refuse the file before ezc3d parses it."""
+    time, t10, s1 = _recording()
+    path = tmp_path / "t.c3d"
+    write_c3d(path, time, t10, s1)
+    data = bytearray(path.read_bytes())
+    at = data.index(b"ROTATION") - 1  # group record: [nchar][-id]ROTATION
+    group_id = 256 - data[at]
+    assert data[at - 1] == len("ROTATION") and 0 < group_id < 128
+    rec = data.index(bytes([12, group_id]) + b"DESCRIPTIONS", at)
+    data[rec + 1] = 0xE0  # negative id: read as a group whose description overruns
+    path.write_bytes(bytes(data))
+    with pytest.raises(InputError, match="damaged C3D") as err:
+        read_c3d(path)
+    assert err.value.source == str(path)
+
+
+def test_package_entry_points_dispatch_to_c3d(tmp_path):
+    from trunkdyn.io import read_c3d as lazy_read_c3d, read_recording
+
+    time, t10, s1 = _recording()
+    path = tmp_path / "trial.c3d"
+    write_c3d(path, time, t10, s1, synthetic=True)
+    for ds in (lazy_read_c3d(path, fs=FS), read_recording(path)):
+        assert ds.attrs["format"] == "C3D" and ds.attrs["synthetic"] == 1
+        np.testing.assert_allclose(ds["rotation"].sel(sensor="S1").values, s1, atol=1e-6)
