@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import xarray as xr
 from numpy.lib.stride_tricks import sliding_window_view
 
 from ..errors import InputError
@@ -80,8 +79,10 @@ class LyapunovResult:
                 "theiler": int(self.theiler), "dt": float(self.dt),
                 "cycle_period_s": float(self.cycle_period), "n_pairs": int(self.n_pairs)}
 
-    def to_dataset(self) -> xr.Dataset:
+    def to_dataset(self):
         """The divergence curve and the scalars as an :class:`xarray.Dataset`."""
+        import xarray as xr  # only here: keeps `import trunkdyn.stability` light
+
         ds = xr.Dataset({"divergence": ("lag_time", self.divergence)},
                         coords={"lag_time": self.time})
         ds["lag_time"].attrs["units"] = "s"
@@ -97,16 +98,81 @@ def _steps(seconds: float, dt: float) -> int:
 
 
 def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int,
-                     delay: int, *, block: int | None = None) -> np.ndarray:
+                     delay: int, *, max_elements: int = 400_000) -> np.ndarray:
     """⟨ln d_i(k)⟩ for k = 0..horizon over pairs (i, neighbor[i]) (Rosenstein eq. 10).
 
     ``d_i(k)`` is the Euclidean distance between delay vectors ``i + k`` and
-    ``neighbor[i] + k`` of ``x`` (dimension ``dim``, delay ``delay``). It is computed from
-    the squared differences of the scalar series, summed over the ``dim`` delayed
-    coordinates, ``block`` values of k at a time (default: as many as keep the working
-    array near 32 MB, at least 32), so memory stays linear in the number of pairs. Pairs whose distance at step k is exactly zero are left out of that step's mean
-    (their logarithm is −∞).
+    ``neighbor[i] + k`` of ``x`` (dimension ``dim``, delay ``delay``). Pairs whose distance
+    at step k is exactly zero are left out of that step's mean (their logarithm is −∞).
+
+    Neighbouring trajectories stay neighbours: consecutive points i, i+1, ... often have
+    neighbours j, j+1, ... at the same offset δ = j − i. For such a run the pair (i+1,
+    j+1) at step k *is* the pair (i, j) at step k+1, so all its distances lie on one
+    diagonal, ``D_δ(s) = ‖Y(s) − Y(s+δ)‖``, and the run's contribution to step k is a
+    sliding-window sum of ``ln D_δ`` — a difference of prefix sums. Each distinct distance
+    is computed once: the work is Σ(run length + horizon) instead of pairs × horizon, with
+    the same result (summation order aside; tests compare with nolds to 1e-12). Runs are
+    processed in chunks of about ``max_elements`` distances, so memory is bounded
+    independently of N. When runs are short (mean length < 2, e.g. for noise) the pairs
+    are processed directly instead.
     """
+    x = np.asarray(x, dtype=float)
+    neighbor = np.asarray(neighbor, dtype=np.intp)
+    n = neighbor.size
+    offset = neighbor - np.arange(n)
+    starts = np.r_[0, np.flatnonzero(np.diff(offset)) + 1]
+    if n < 2 * starts.size:
+        return _divergence_dense(x, neighbor, horizon, dim, delay)
+    span = (dim - 1) * delay
+    h1 = horizon + 1
+    lens = np.diff(np.r_[starts, n])
+    seg = lens + horizon                       # distances each run needs
+    steps = np.arange(h1)
+    total = np.zeros(h1)
+    count = np.zeros(h1, dtype=np.int64)
+    bounds = np.searchsorted(np.cumsum(seg), np.arange(max_elements, seg.sum(), max_elements),
+                             side="right")
+    for runs in np.split(np.arange(starts.size), np.unique(bounds)):
+        if not runs.size:
+            continue
+        a, ln, sl = starts[runs], lens[runs], seg[runs]
+        # Squared differences of the scalar series along each run's diagonal, over the
+        # run's distances plus the embedding window: E[u] = (x[a+u] − x[a+δ+u])².
+        ext = sl + span
+        first_ext = np.cumsum(ext) - ext
+        se = np.repeat(a - first_ext, ext) + np.arange(ext.sum())
+        e = x[se] - x[se + np.repeat(offset[a], ext)]
+        e *= e
+        # d²(s) = Σ_j E[s + j·delay] (the dim delayed coordinates).
+        base = np.repeat(first_ext, sl) + (np.arange(sl.sum()) - np.repeat(np.cumsum(sl) - sl, sl))
+        d2 = e[base].copy()
+        for j in range(1, dim):
+            d2 += e[base + j * delay]
+        first = np.cumsum(sl) - sl             # where each run's distances begin
+        nz = d2 > 0
+        if nz.all():
+            logd = 0.5 * np.log(d2)
+        else:
+            logd = np.where(nz, 0.5 * np.log(np.where(nz, d2, 1.0)), 0.0)
+        # Centre each run's logs before the prefix sum so that rounding stays at the
+        # scale of one run; the mean is added back per window.
+        mu = np.add.reduceat(logd, first) / sl
+        c = np.concatenate([[0.0], np.cumsum(logd - np.repeat(mu, sl))])
+        lo = first[:, None] + steps[None, :]
+        hi = lo + ln[:, None]
+        total += ((c[hi] - c[lo]) + mu[:, None] * ln[:, None]).sum(axis=0)
+        if nz.all():
+            count += int(ln.sum())
+        else:
+            p = np.concatenate([[0], np.cumsum(nz)])
+            count += (p[hi] - p[lo]).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(count > 0, total / count, -np.inf)
+
+
+def _divergence_dense(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int,
+                      delay: int, *, block: int | None = None) -> np.ndarray:
+    """Divergence curve pair by pair, ``block`` steps at a time (for short runs)."""
     x = np.asarray(x, dtype=float)
     n = neighbor.size
     span = (dim - 1) * delay
