@@ -168,3 +168,20 @@ def test_missing_file_and_bad_params(cli, tmp_path):
 def test_usage_errors_are_one_line(cli):
     _one_line_error(cli("lyapunov", "x.csv", "--dim", "abc"), "invalid int value")
     _one_line_error(cli("nope"), "invalid choice")
+
+
+def test_trial_reads_c3d_like_the_sensor_export(cli, tmp_path):
+    """The same SYNTHETIC trial as C3D (32-bit floats) and as a sensor export."""
+    from trunkdyn.io.c3d import write_c3d
+    from trunkdyn.synth import simulate_trial, trial_rotations
+
+    p = SynthParams()
+    sim = simulate_trial(p, 1, "before", "symmetric", "constrained", 1)
+    t10, s1 = trial_rotations(p, sim)
+    write_c3d(tmp_path / "t.c3d", sim["time"], t10, s1, synthetic=True)
+    write_sensor_export(tmp_path / "t.exp", sim["time"], t10, s1, header={"synthetic": 1})
+    a, b = (cli("trial", tmp_path / name, "--json") for name in ("t.c3d", "t.exp"))
+    assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
+    ja, jb = json.loads(a.stdout), json.loads(b.stdout)
+    assert ja["synthetic"] is True and ja["cycles_detected"] == jb["cycles_detected"]
+    assert ja["lambda_max"] == pytest.approx(jb["lambda_max"], rel=0.01)
