@@ -24,8 +24,10 @@ stages:
     deps:
       - data/synthetic/${item.subject}/${item.condition}_r1.exp
       - data/synthetic/${item.subject}/${item.condition}_r2.exp
+      - lib/trunkdyn/io
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
+      - lib/trunkdyn/pipeline.py
     params:
       - preprocess
       - stability
@@ -34,9 +36,12 @@ stages:
       - results/trials/${item.subject}/${item.condition}_r2.nc
 
   aggregate:
-    cmd: trunkdyn aggregate --trials results/trials --out results/stability.nc
+    cmd: trunkdyn aggregate --trials results/trials --out results/stability.nc --params params.yaml
     deps:
       - results/trials
+      - lib/trunkdyn/pipeline.py
+    params:
+      - cohort
     outs:
       - results/stability.nc
 
@@ -45,6 +50,7 @@ stages:
     deps:
       - results/stability.nc
       - lib/trunkdyn/stats.py
+      - lib/trunkdyn/pipeline.py
     outs:
       - results/stats/synthetic.json
 
@@ -54,6 +60,7 @@ stages:
     deps:
       - data/published/appendix_c_lambda.csv
       - lib/trunkdyn/stats.py
+      - lib/trunkdyn/pipeline.py
     outs:
       - results/stats/published.json
 
@@ -78,6 +85,11 @@ stages:
     deps:
       - notebooks/03_fatigue_stability.ipynb
       - lib/trunkdyn/notebook.py
+      - lib/trunkdyn/io
+      - lib/trunkdyn/kinematics.py
+      - lib/trunkdyn/stability
+      - lib/trunkdyn/stats.py
+      - lib/trunkdyn/pipeline.py
       - data/published
       - data/synthetic/S01/before_symmetric_constrained_r1.exp
       - results/stability.nc

@@ -76,7 +76,13 @@ def test_stage_functions_and_byte_identical_reruns(tmp_path):
     pipeline.trials_stage(raw, "S01", "after_asymmetric_free", tmp_path / "trials", params)
     again = hashlib.sha256((tmp_path / "trials/S01/after_asymmetric_free_r2.nc").read_bytes()).digest()
     assert first == again
-    ds = pipeline.aggregate(tmp_path / "trials", tmp_path / "stability.nc")
+    # A result left over from an earlier, larger cohort is not gathered.
+    (tmp_path / "trials/S03").mkdir()
+    (tmp_path / "trials/S03/before_symmetric_free_r1.nc").write_bytes(
+        (tmp_path / "trials/S01/before_symmetric_free_r1.nc").read_bytes())
+    ds = pipeline.aggregate(tmp_path / "trials", tmp_path / "stability.nc",
+                            subjects=params["cohort"]["subjects"],
+                            conditions=params["cohort"]["conditions"])
     assert dict(ds.sizes) == {"subject": 2, "fatigue": 2, "task": 2, "pelvis": 2, "replicate": 2}
     assert ds.attrs["synthetic"] == 1
     with xr.open_dataset(tmp_path / "stability.nc", engine="scipy") as back:
@@ -85,3 +91,21 @@ def test_stage_functions_and_byte_identical_reruns(tmp_path):
     report = pipeline.anova_report(df)
     assert set(report["lambda_max"]["effects"]) >= {"fatigue", "task", "pelvis", "task:pelvis"}
     json.dumps(report)  # JSON-serialisable
+    from trunkdyn.errors import InputError
+    with pytest.raises(InputError, match="no results for S04"):
+        pipeline.aggregate(tmp_path / "trials", tmp_path / "x.nc", subjects=["S04"],
+                           conditions=params["cohort"]["conditions"])
+    assert not (tmp_path / "x.nc").exists()
+
+
+def test_trials_stage_writes_nothing_if_a_replicate_is_bad(tmp_path):
+    from trunkdyn.errors import InputError
+
+    raw = tmp_path / "raw"
+    write_cohort(raw, SynthParams(), subjects=[1],
+                 trials=[("before", "symmetric", "free", 1), ("before", "symmetric", "free", 2)])
+    bad = raw / "S01" / "before_symmetric_free_r2.exp"
+    bad.write_text(bad.read_text()[:-100])  # truncated
+    with pytest.raises(InputError, match="r2.exp"):
+        pipeline.trials_stage(raw, "S01", "before_symmetric_free", tmp_path / "out", load_params())
+    assert not list((tmp_path / "out").rglob("*.nc"))

@@ -99,6 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = cmd("aggregate", "pipeline stage: per-trial netCDFs → one Dataset")
     p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
     p.add_argument("--out", required=True, help="output netCDF")
+    p.add_argument("--params", default=None,
+                   help="params.yaml: gather only cohort.subjects × cohort.conditions")
 
     p = cmd("stats", "pipeline stage: ANOVA of the aggregated Dataset or a published CSV")
     p.add_argument("source", help="stability .nc or a tidy CSV")
@@ -230,7 +232,11 @@ def run(args) -> int:
         return 0
 
     if c == "aggregate":
-        ds = pipeline.aggregate(args.trials, args.out)
+        kw = {}
+        if args.params:
+            cohort = load_params(args.params)["cohort"]
+            kw = {"subjects": cohort["subjects"], "conditions": cohort["conditions"]}
+        ds = pipeline.aggregate(args.trials, args.out, **kw)
         _emit(args, {"trials": int(ds.attrs["trials"]), "synthetic": bool(ds.attrs["synthetic"]),
                      "out": args.out}, f"{ds.attrs['trials']} trials → {args.out}")
         return 0

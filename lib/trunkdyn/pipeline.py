@@ -148,15 +148,15 @@ def trials_stage(raw_dir, subject: str, condition: str, out_dir, params: dict) -
     files = sorted(list(raw.glob(f"{condition}_r*.exp")) + list(raw.glob(f"{condition}_r*.c3d")))
     if not files:
         raise InputError(f"no trials {condition}_r*.exp or .c3d", source=str(raw))
-    written = []
-    for f in files:
+    results = []
+    for f in files:  # analyse every replicate before writing any: a bad file leaves no output
         res = analyze_trial(f, params)
         res.attrs["subject"] = subject
         res.attrs["condition"] = f.stem
-        target = Path(out_dir) / subject / f"{f.stem}.nc"
+        results.append((Path(out_dir) / subject / f"{f.stem}.nc", res))
+    for target, res in results:
         write_netcdf(res, target)
-        written.append(str(target))
-    return written
+    return [str(target) for target, _ in results]
 
 
 def _scalar_row(path: Path) -> dict:
@@ -170,9 +170,25 @@ def _scalar_row(path: Path) -> dict:
     return row
 
 
-def aggregate(trial_dir, out_path) -> xr.Dataset:
-    """Gather per-trial netCDFs into one Dataset (subject, fatigue, task, pelvis, replicate)."""
-    files = sorted(Path(trial_dir).glob("*/*.nc"))
+def aggregate(trial_dir, out_path, *, subjects=None, conditions=None) -> xr.Dataset:
+    """Gather per-trial netCDFs into one Dataset (subject, fatigue, task, pelvis, replicate).
+
+    With ``subjects`` and ``conditions`` (as in ``params.yaml``'s ``cohort`` section) only
+    those trials are gathered — results left over from a larger earlier cohort are not —
+    and a missing one is an error; otherwise every ``<subject>/<trial>.nc`` is.
+    """
+    root = Path(trial_dir)
+    if subjects is None or conditions is None:
+        files = sorted(root.glob("*/*.nc"))
+    else:
+        files = []
+        for subj in subjects:
+            for cond in conditions:
+                found = sorted((root / subj).glob(f"{cond}_r*.nc"))
+                if not found:
+                    raise InputError(f"no results for {subj} {cond} ({cond}_r*.nc)",
+                                     source=str(root / subj))
+                files += found
     if not files:
         raise InputError("no per-trial results (<subject>/<trial>.nc)", source=str(trial_dir))
     table = pd.DataFrame([_scalar_row(f) for f in files])
