@@ -185,3 +185,12 @@ def test_trial_reads_c3d_like_the_sensor_export(cli, tmp_path):
     ja, jb = json.loads(a.stdout), json.loads(b.stdout)
     assert ja["synthetic"] is True and ja["cycles_detected"] == jb["cycles_detected"]
     assert ja["lambda_max"] == pytest.approx(jb["lambda_max"], rel=0.01)
+
+
+def test_trial_takes_unset_options_from_params(cli, synth_trial, tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text("stability:\n  dim: 4\n  fit_s: [0.0, 1.0]\n")
+    a = json.loads(cli("trial", synth_trial, "--params", params, "--json").stdout)
+    assert a["dim_used"] == 4
+    b = json.loads(cli("trial", synth_trial, "--params", params, "--dim", "5", "--json").stdout)
+    assert b["dim_used"] == 5 and b["lambda_max"] != a["lambda_max"]

@@ -19,22 +19,30 @@ from .errors import InputError, TrunkdynError
 __all__ = ["main", "build_parser"]
 
 
-def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True) -> None:
+def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True,
+                        from_params: bool = False) -> None:
+    """The series options, defaulting to the dissertation's choices. With ``from_params``
+    their defaults are None: what is not given comes from ``--params`` instead (whose own
+    defaults are the same values)."""
     from . import stability as st
 
-    p.add_argument("--dt", type=float, default=st.DT_S,
+    default = {"dt": st.DT_S, "dim": st.DIM, "delay": st.DELAY_SAMPLES,
+               "horizon": st.HORIZON_S, "fit": list(st.FIT_S)}
+    if from_params:
+        default = dict.fromkeys(default)
+    p.add_argument("--dt", type=float, default=default["dt"],
                    help="sampling interval, s (default 1/150 s: Appendix B, 300 samples per 2-s cycle)")
-    p.add_argument("--dim", type=int, default=st.DIM,
+    p.add_argument("--dim", type=int, default=default["dim"],
                    help="embedding dimension n (default 6, Chapter 3)")
-    p.add_argument("--delay", type=int, default=st.DELAY_SAMPLES,
+    p.add_argument("--delay", type=int, default=default["delay"],
                    help="delay Td, samples (default 30 = 200 ms at 1/150 s, Chapter 3)")
     p.add_argument("--theiler", type=int, default=None,
                    help="Theiler window, samples (default: mean period of the series)")
     if lyap:
-        p.add_argument("--horizon", type=float, default=st.HORIZON_S,
+        p.add_argument("--horizon", type=float, default=default["horizon"],
                        help="length of the divergence curve, s (default 4, Appendix B)")
         p.add_argument("--fit", type=float, nargs=2, metavar=("START", "END"),
-                       default=list(st.FIT_S),
+                       default=default["fit"],
                        help="least-squares fit window, s (default 0 1.5, Appendix B)")
 
 
@@ -66,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("path")
     p.add_argument("--params", default=None, help="params.yaml (preprocess, stability)")
     p.add_argument("--out", default=None, help="write the per-trial netCDF here")
-    _add_series_options(p)
+    _add_series_options(p, from_params=True)
 
     p = cmd("delay", "AMI first-minimum delay of a series (CSV, '-' or .npy)")
     p.add_argument("path")
@@ -151,10 +159,10 @@ def run(args) -> int:
     if c == "trial":
         params = load_params(args.params)
         sp = params["stability"]
-        sp.update({"dt_s": args.dt, "dim": args.dim, "delay_samples": args.delay,
-                   "horizon_s": args.horizon, "fit_s": list(args.fit)})
-        if args.theiler is not None:
-            sp["theiler_samples"] = args.theiler
+        given = {"dt_s": args.dt, "dim": args.dim, "delay_samples": args.delay,
+                 "horizon_s": args.horizon, "theiler_samples": args.theiler,
+                 "fit_s": None if args.fit is None else list(args.fit)}
+        sp.update({k: v for k, v in given.items() if v is not None})
         res = pipeline.analyze_trial(args.path, params)
         if args.out:
             pipeline.write_netcdf(res, args.out)
@@ -167,7 +175,7 @@ def run(args) -> int:
             "delay": int(res["delay"]), "dimension": int(res["dimension"]),
             "lambda_max": float(res["lambda_max"]),
             "lambda_per_cycle": float(res["lambda_per_cycle"]),
-            "dim_used": args.dim, "delay_used": args.delay,
+            "dim_used": sp["dim"], "delay_used": sp["delay_samples"],
             "theiler": res.attrs["theiler_samples"],
         }
         label = " (SYNTHETIC)" if payload["synthetic"] else ""
@@ -176,7 +184,7 @@ def run(args) -> int:
               f"kept {payload['kept_s'][0]:.2f}-{payload['kept_s'][1]:.2f} s\n"
               f"  AMI delay {payload['delay']} samples, FNN dimension {payload['dimension']}\n"
               f"  λmax {payload['lambda_max']:.4f} /s ({payload['lambda_per_cycle']:.4f} /cycle)"
-              f" at n={args.dim}, Td={args.delay} samples")
+              f" at n={sp['dim']}, Td={sp['delay_samples']} samples")
         return 0
 
     if c == "delay":
