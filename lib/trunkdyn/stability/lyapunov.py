@@ -143,12 +143,14 @@ def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int
         se = np.repeat(a - first_ext, ext) + np.arange(ext.sum())
         e = x[se] - x[se + np.repeat(offset[a], ext)]
         e *= e
-        # d²(s) = Σ_j E[s + j·delay] (the dim delayed coordinates).
-        base = np.repeat(first_ext, sl) + (np.arange(sl.sum()) - np.repeat(np.cumsum(sl) - sl, sl))
-        d2 = e[base].copy()
+        # d²(s) = Σ_j E[s + j·delay] (the dim delayed coordinates), summed as shifted
+        # slices of the concatenated runs; only positions inside a run are kept.
+        width = e.size - span
+        full = e[:width].copy()
         for j in range(1, dim):
-            d2 += e[base + j * delay]
+            full += e[j * delay:j * delay + width]
         first = np.cumsum(sl) - sl             # where each run's distances begin
+        d2 = full[np.repeat(first_ext - first, sl) + np.arange(sl.sum())]
         nz = d2 > 0
         if nz.all():
             logd = 0.5 * np.log(d2)
