@@ -74,7 +74,7 @@ def mean_period(x) -> int:
     return int(np.ceil(1.0 / ((freq[1:] * spec[1:]).sum() / total)))
 
 
-def nearest_neighbors(points: np.ndarray, theiler: int, *, k0: int | None = None,
+def nearest_neighbors(points: np.ndarray, theiler: int, *, k0: int = 4,
                       chunk: int = 4096) -> tuple[np.ndarray, np.ndarray]:
     """Exact nearest neighbour of every point among points more than ``theiler`` samples away.
 
@@ -82,11 +82,10 @@ def nearest_neighbors(points: np.ndarray, theiler: int, *, k0: int | None = None
     ``k`` candidates all lie inside the window ``|i − j| ≤ theiler`` are queried again with
     ``4k`` candidates, and so on. Since the window holds at most ``2·theiler + 1`` points,
     ``k = 2·theiler + 2`` always contains the answer, so the result is exact (ties go to
-    the candidate the tree returns first). The first ``k`` (``k0``) is, by default, the
-    95th percentile of the rank the answer has in an evenly spaced sample of 128 rows: on a
-    finely sampled trajectory the closest points are the temporal neighbours i ± 1, ...,
-    so the answer is typically the 2nd-6th candidate. Memory is linear in the number of
-    points.
+    the candidate the tree returns first). The first ``k`` is ``k0`` = 4: on a finely
+    sampled trajectory the closest points are the temporal neighbours i ± 1, so the answer
+    is typically the 2nd-4th candidate (measured on the trunk and Lorenz series; 4 was the
+    fastest start). Memory is linear in the number of points.
 
     Returns
     -------
@@ -101,13 +100,6 @@ def nearest_neighbors(points: np.ndarray, theiler: int, *, k0: int | None = None
                          f"of {theiler} samples; the series is too short")
     tree = cKDTree(pts)
     kmax = min(m, 2 * theiler + 2)
-    if k0 is None:
-        sample = np.arange(0, m, max(1, m // 128))
-        _, js = tree.query(pts[sample], k=min(kmax, 64))
-        js = js.reshape(sample.size, -1)
-        ok = np.abs(js - sample[:, None]) > theiler
-        rank = np.where(ok.any(axis=1), np.argmax(ok, axis=1), js.shape[1])
-        k0 = int(np.percentile(rank, 95)) + 1
     index = np.full(m, -1, dtype=np.intp)
     dist = np.full(m, np.inf)
     todo = np.arange(m)

@@ -98,7 +98,7 @@ def _steps(seconds: float, dt: float) -> int:
 
 
 def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int,
-                     delay: int, *, max_elements: int = 400_000) -> np.ndarray:
+                     delay: int, *, max_elements: int = 32_768) -> np.ndarray:
     """⟨ln d_i(k)⟩ for k = 0..horizon over pairs (i, neighbor[i]) (Rosenstein eq. 10).
 
     ``d_i(k)`` is the Euclidean distance between delay vectors ``i + k`` and
