@@ -159,3 +159,21 @@ def test_fnn_early_stop_gives_the_same_dimension(lorenz_x):
     k = fast.dimension
     np.testing.assert_array_equal(fast.fraction[:k], full.fraction[:k])
     assert np.isnan(fast.fraction[k:]).all()
+
+
+@pytest.mark.parametrize("max_elements", [1_000, 32_768])
+def test_run_based_divergence_equals_pairwise(lorenz_x, max_elements):
+    """The run/prefix-sum curve equals the pair-by-pair one, also with exact zero distances."""
+    from trunkdyn.stability.lyapunov import _divergence_dense, divergence_curve
+
+    repeated = lorenz_x[:4000].copy()
+    repeated[2500:2900] = repeated[600:1000]  # an exact copy: a run of zero distances
+    for x, w in ((lorenz_x[:4000], 100), (repeated, 100)):
+        y = embed(x, 4, 10)
+        n = len(y) - 150
+        nb, _ = nearest_neighbors(y[:n], w)
+        runs = divergence_curve(x, nb, 150, 4, 10, max_elements=max_elements)
+        dense = _divergence_dense(x, nb, 150, 4, 10)
+        assert len(nb) >= 2 * (1 + np.count_nonzero(np.diff(nb - np.arange(len(nb)))))
+        np.testing.assert_allclose(runs, dense, rtol=0, atol=1e-12)
+    assert (nb == np.arange(len(nb)) - 1900)[2500:2700].all()  # the copy was found
