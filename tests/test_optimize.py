@@ -134,16 +134,56 @@ def test_simultaneous_scheme_satisfies_the_model(problem):
 
 
 def test_per_step_scheme_and_warm_start(problem):
-    """Per-step on the first three steps: each step solved, linked by Newmark's rule, and
-    no worse than the simultaneous optimum of the same steps (which also sees ahead)."""
+    """Per-step (each step alone, Appendix B) on the first three steps: each step solved,
+    linked by Newmark's rule, and no worse than the simultaneous optimum of the same steps
+    (which also sees ahead)."""
     prob, kin = problem
     part = kin.isel(time=slice(0, 3))
-    step = sc.solve_per_step(prob, part)
+    step = sc.solve_per_step(prob, part, horizon=1)
     assert all(s == "Solve_Succeeded" for s in step.status)
     joint = sc.solve_simultaneous(prob, part)
     assert joint.objective <= step.objective + 1e-6
     ds = sc.to_dataset(prob, step, part, synthetic=True)
     assert ds.attrs["max_eom_residual"] < 1e-6
+
+
+def test_per_step_look_ahead(problem):
+    """The look-ahead per-step scheme: with a window as long as the cycle it is the
+    simultaneous problem (same optimum); with a shorter window every step is solved,
+    Newmark's rule links the kept steps, and it costs at least the simultaneous optimum."""
+    prob, kin = problem
+    part = kin.isel(time=slice(0, 6))
+    joint = sc.solve_simultaneous(prob, part)
+    whole = sc.solve_per_step(prob, part, horizon=6)
+    assert whole.objective == pytest.approx(joint.objective, rel=1e-6)
+    assert np.allclose(whole.x[:, prob.pos["alpha"]], joint.x[:, prob.pos["alpha"]],
+                       atol=1e-4)
+    short = sc.solve_per_step(prob, part, horizon=3)
+    assert len(short.status) == 6 and all(s == "Solve_Succeeded" for s in short.status)
+    assert short.objective >= joint.objective - 1e-6
+    ds = sc.to_dataset(prob, short, part, synthetic=True)
+    assert ds.attrs["max_eom_residual"] < 1e-6
+    v, a = ds["z_dot_m_s"].values, ds["z_ddot_m_s2"].values
+    assert np.allclose(v[1:], v[:-1] + prob.dt / 2 * (a[:-1] + a[1:]), atol=1e-9)
+    with pytest.raises(InputError, match="horizon must be at least 1"):
+        sc.solve_per_step(prob, part, horizon=0)
+
+
+def test_slsqp_baseline_on_the_penalty(problem):
+    """Appendix B's penalty formulation by SLSQP on one step: it reaches a small EOM
+    residual (the scaled objective; unscaled it stops at residuals of newtons) and does not
+    beat Ipopt's optimum of the same constrained problem."""
+    from trunkdyn.optimize.baseline import solve_step_penalty
+
+    prob, kin = problem
+    part = kin.isel(time=slice(0, 2))
+    ref = sc.solve_per_step(prob, part, horizon=1)
+    th, thd, thdd = (part[v].values for v in ("theta", "theta_dot", "theta_ddot"))
+    p = sc._params(prob, th[1], thd[1], thdd[1], ref.x[0])
+    r = solve_step_penalty(prob, p, sc.predicted_start(prob, ref.x[0], th[1], thd[1]))
+    assert r.max_eom_residual < 1e-3
+    ipopt_power = prob.nlp.evaluate(ref.x[1], p)[0]
+    assert r.power_W >= ipopt_power * (1 - 1e-6)
 
 
 def test_an_infeasible_step_is_an_error_naming_it():

@@ -331,12 +331,15 @@ def _violation(x, g, lbx, ubx, lbg, ubg) -> float:
 
 
 class CycleNLP:
-    """The per-step Pyomo model chained over a whole cycle: one simultaneous NLP.
+    """The per-step Pyomo model chained over consecutive steps: one simultaneous NLP.
 
     Step t's previous-state parameters are bound to step t−1's variables (for t ≥ 1);
-    its other parameters (the kinematics) are numbers per step. The objective is the sum
-    of the steps' objectives. The step model's translated function is mapped over the
-    steps, so the derivatives are built once for one step, not for the whole cycle.
+    all other parameters (the kinematics, and step 0's previous state) are NLP
+    parameters, so one compiled solver serves every window of ``n_steps`` steps: the
+    whole cycle (simultaneous scheme) or the look-ahead window of the per-step scheme.
+    The objective is the sum of the steps' objectives. The step model's translated
+    function is mapped over the steps, so the derivatives are built once for one step,
+    not for the whole window.
 
     Parameters
     ----------
@@ -344,87 +347,96 @@ class CycleNLP:
         Translated per-step model.
     links : list of (param positions, variable positions)
         Which parameters of step t take which variables of step t−1.
-    params : array (n_steps, n_p)
-        Parameter values of every step (the linked entries are ignored for t ≥ 1).
-    lbx, ubx, lbg, ubg : arrays (n_steps, ·)
-        Bounds per step.
+    n_steps : int
+        Number of chained steps.
+    options : dict, optional
+        Extra Ipopt options, merged over the step model's.
     """
 
-    def __init__(self, step: CasadiNLP, links, params, lbx, ubx, lbg, ubg,
-                 options: dict | None = None):
+    def __init__(self, step: CasadiNLP, links, n_steps: int, options: dict | None = None):
         import casadi as ca
 
+        Sym = ca.MX
         self.step = step
-        n_steps, n_p = np.asarray(params).shape
+        n_p = len(step.params)
         nx = len(step.variables)
-        self.n_steps, self.nx = n_steps, nx
-        X = ca.MX.sym("X", nx, n_steps)
-        P = ca.MX(np.asarray(params, float).T)
+        self.n_steps, self.nx, self.n_p = n_steps, nx, n_p
+        X = Sym.sym("X", nx, n_steps)
+        P = Sym.sym("P", n_p, n_steps)
         p_idx, x_idx = (np.concatenate([np.asarray(a, int) for a in part])
                         for part in zip(*links))
+        sel = ca.DM.zeros(n_p, 1)
+        sel[p_idx.tolist()] = 1
         cols = [P[:, 0]]
         for t in range(1, n_steps):
-            col = P[:, t]
             # replace the linked parameters by the previous step's variables
-            sel = ca.DM.zeros(n_p, 1)
-            sel[p_idx.tolist()] = 1
-            prev = ca.MX.zeros(n_p, 1)
+            prev = Sym.zeros(n_p, 1)
             prev[p_idx.tolist()] = X[x_idx.tolist(), t - 1]
-            cols.append((1 - sel) * col + prev)
+            cols.append((1 - sel) * P[:, t] + prev)
         Pm = ca.horzcat(*cols)
         fmap = step.function.map(n_steps)
         f, g = fmap(X, Pm)
         opts = dict(step.options)
         opts.update(options or {})
-        # The Hessian of the cycle's Lagrangian is block-diagonal: the previous-state
+        xs, ps = ca.vec(X), ca.vec(P)
+        # The Hessian of the chain's Lagrangian is block-diagonal: the previous-state
         # parameters enter only the linear Newmark constraints. Give Ipopt the per-step
         # symbolic Hessians, mapped, instead of differentiating the mapped graph twice.
-        lam_f = ca.MX.sym("lam_f")
-        lam_g = ca.MX.sym("lam_g", step.function.size1_out(1), n_steps)
+        lam_f = Sym.sym("lam_f")
+        lam_g = Sym.sym("lam_g", step.function.size1_out(1), n_steps)
         blocks = step.hessian_function().map(n_steps)(X, Pm, ca.repmat(lam_f, 1, n_steps),
                                                       lam_g)
         hess = ca.diagcat(*ca.horzsplit(blocks, nx))
-        xs = ca.vec(X)
-        p0 = ca.MX.sym("p", 0)
-        opts["hess_lag"] = ca.Function("nlp_hess_l", [xs, p0, lam_f, ca.vec(lam_g)], [hess])
+        opts["hess_lag"] = ca.Function("nlp_hess_l", [xs, ps, lam_f, ca.vec(lam_g)], [hess])
         # Likewise the constraint Jacobian is block-bidiagonal: ∂g_t/∂x_t, and ∂g_t/∂x_{t−1}
         # through the linked parameters.
         jx, jp = step.jacobian_functions()
         jx_blocks = ca.horzsplit(jx.map(n_steps)(X, Pm), nx)
         jp_blocks = ca.horzsplit(jp.map(n_steps)(X, Pm), n_p)
         ng = step.function.size1_out(1)
-        sel = ca.DM.zeros(n_p, nx)            # parameter k of step t ← variable j of t−1
+        link = ca.DM.zeros(n_p, nx)           # parameter k of step t ← variable j of t−1
         for k, j in zip(p_idx, x_idx):
-            sel[int(k), int(j)] = 1.0
+            link[int(k), int(j)] = 1.0
         rows = []
         for t in range(n_steps):
-            row = [ca.MX(ng, nx) for _ in range(n_steps)]
+            row = [Sym(ng, nx) for _ in range(n_steps)]
             row[t] = jx_blocks[t]
             if t > 0:
-                row[t - 1] = ca.mtimes(jp_blocks[t], sel)
+                row[t - 1] = ca.mtimes(jp_blocks[t], link)
             rows.append(row)
-        opts["jac_g"] = ca.Function("nlp_jac_g", [xs, p0], [ca.vec(g), ca.blockcat(rows)])
+        opts["jac_g"] = ca.Function("nlp_jac_g", [xs, ps], [ca.vec(g), ca.blockcat(rows)])
         gf = step.gradient_function().map(n_steps)(X, Pm)
-        opts["grad_f"] = ca.Function("nlp_grad_f", [xs, p0], [ca.sum2(f), ca.vec(gf)])
+        opts["grad_f"] = ca.Function("nlp_grad_f", [xs, ps], [ca.sum2(f), ca.vec(gf)])
         # vec(X) and vec(g) run step by step, as the (n_steps, ·) arrays do row by row
-        self.lbx, self.ubx, self.lbg, self.ubg = (np.asarray(a, float).ravel()
-                                                  for a in (lbx, ubx, lbg, ubg))
         self.solver = ca.nlpsol("trunkdyn_cycle", "ipopt",
-                                {"x": xs, "f": ca.sum2(f), "g": ca.vec(g)}, opts)
+                                {"x": xs, "p": ps, "f": ca.sum2(f), "g": ca.vec(g)}, opts)
 
-    def solve(self, x0) -> SolveResult:
-        """Solve from ``x0`` (shape (n_steps, nx)); returns x of shape (n_steps, nx)."""
-        x0 = np.clip(np.asarray(x0, float).ravel(), self.lbx, self.ubx)
-        sol = self.solver(x0=x0, lbx=self.lbx, ubx=self.ubx, lbg=self.lbg, ubg=self.ubg)
+    def solve(self, x0, params, lbx, ubx, lbg, ubg, *, lam_g0=None,
+              lam_x0=None) -> SolveResult:
+        """Solve from ``x0`` (shape (n_steps, nx)) with parameters ``params`` (shape
+        (n_steps, n_p); the linked entries of steps t ≥ 1 are ignored) and bounds of
+        shape (n_steps, ·); returns x, lam_g and lam_x of shape (n_steps, ·)."""
+        lbx, ubx, lbg, ubg = (np.asarray(a, float).ravel() for a in (lbx, ubx, lbg, ubg))
+        x0 = np.clip(np.asarray(x0, float).ravel(), lbx, ubx)
+        kw = dict(x0=x0, p=np.asarray(params, float).ravel(), lbx=lbx, ubx=ubx, lbg=lbg,
+                  ubg=ubg)
+        if lam_g0 is not None:
+            kw["lam_g0"] = np.asarray(lam_g0, float).ravel()
+        if lam_x0 is not None:
+            kw["lam_x0"] = np.asarray(lam_x0, float).ravel()
+        sol = self.solver(**kw)
         stats = self.solver.stats()
         self.stats = stats
         xv = np.asarray(sol["x"]).ravel()
         g = np.asarray(sol["g"]).ravel()
-        viol = _violation(xv, g, self.lbx, self.ubx, self.lbg, self.ubg)
+        viol = _violation(xv, g, lbx, ubx, lbg, ubg)
         status = stats.get("return_status", "unknown")
-        return SolveResult(x=xv.reshape(self.n_steps, self.nx), objective=float(sol["f"]),
+        n = self.n_steps
+        return SolveResult(x=xv.reshape(n, self.nx), objective=float(sol["f"]),
                            status=status, success=status in _OK,
-                           iterations=int(stats.get("iter_count", -1)), max_violation=viol)
+                           iterations=int(stats.get("iter_count", -1)), max_violation=viol,
+                           lam_g=np.asarray(sol["lam_g"]).reshape(n, -1),
+                           lam_x=np.asarray(sol["lam_x"]).reshape(n, -1))
 
 
 def solve_via_nl(model, options: dict | None = None, workdir=None) -> SolveResult:

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import SolverError
+from ..errors import InputError, SolverError
 from ..model import actuation as act
 from ..model import geometry as geo
 from ..model.anthropometry import BODIES, DISCS
@@ -39,9 +39,22 @@ SCHEMES = ("per-step", "simultaneous")
 #: of 95 iterations for subject 1 (same optimum; measured, benchmarks/README.md).
 CYCLE_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
 #: Ipopt options for per-step solves after the first: start from the previous step's
-#: primal-dual solution with a small barrier parameter (72 → 50 ms median per step).
+#: primal-dual solution with a small initial barrier parameter, updated adaptively
+#: (subject 1, steps along the simultaneous solution: median 36 cold → 24.5 warm → 17.5
+#: warm and adaptive iterations; benchmarks/README.md).
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
-                "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4}
+                "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4,
+                "ipopt.mu_strategy": "adaptive"}
+#: Ipopt options of the per-step scheme's look-ahead windows.
+WINDOW_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
+#: Steps each solve of the per-step scheme looks ahead. Appendix B's scheme is 1 (each
+#: step alone); linked by Newmark's rule under Appendix B's rate bounds, that greedy
+#: scheme drives the translational velocities to their bounds within a few steps and then
+#: cannot satisfy the equations of motion (subject 1: infeasible at step 5). Looking a few
+#: steps ahead keeps it feasible (measured per subject, benchmarks/README.md).
+PER_STEP_HORIZON = 4
+#: Longest look-ahead the per-step scheme tries for a step it cannot otherwise solve.
+MAX_HORIZON = 16
 NB = geo.N_BODIES
 _STATE = ("y_mm", "vy_mm_s", "ay_mm_s2", "z_mm", "vz_mm_s", "az_mm_s2")
 _RATES = ("vy_mm_s", "ay_mm_s2", "vz_mm_s", "az_mm_s2")
@@ -93,6 +106,7 @@ class CycleSolution:
     iterations: np.ndarray
     solve_s: np.ndarray                 # wall time per step (per-step) or total (simultaneous)
     objective: float
+    look_ahead: np.ndarray | None = None  # steps each per-step solve looked ahead
 
 
 def _params(problem: StepProblem, theta, theta_dot, theta_ddot, prev=None) -> np.ndarray:
@@ -194,8 +208,33 @@ def _fail(problem, kin, step: int, res: bridge.SolveResult, scheme: str):
         f"iterations; largest constraint violation {res.max_violation:.3g}")
 
 
-def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True) -> CycleSolution:
-    """The dissertation's scheme: step after step, each warm-started from the last."""
+def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
+                   horizon: int | None = None) -> CycleSolution:
+    """The dissertation's scheme: step after step, each warm-started from the last.
+
+    Parameters
+    ----------
+    problem : StepProblem
+    kin : xarray.Dataset
+        The cycle's kinematics (``theta``, ``theta_dot``, ``theta_ddot`` over ``time``).
+    warm_start : bool
+        Start each solve from the previous solution and its multipliers.
+    horizon : int, optional
+        Steps each solve looks ahead (default :data:`PER_STEP_HORIZON`). With 1 every
+        step minimises its own metabolic power alone, as Appendix B does; with h > 1 it
+        minimises the power of steps t … t+h−1 under the same constraints and keeps step
+        t (the last window keeps all its steps). See :data:`PER_STEP_HORIZON`.
+    """
+    h = PER_STEP_HORIZON if horizon is None else int(horizon)
+    if h < 1:
+        raise InputError(f"per-step horizon must be at least 1 step, got {horizon}")
+    th = _kinematics(kin)[0]
+    if h == 1 or th.shape[0] <= 1:
+        return _solve_greedy(problem, kin, warm_start=warm_start)
+    return _solve_receding(problem, kin, min(h, th.shape[0]), warm_start=warm_start)
+
+
+def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool) -> CycleSolution:
     th, thd, thdd = _kinematics(kin)
     n = th.shape[0]
     nlp = problem.nlp
@@ -223,7 +262,98 @@ def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True) -> Cyc
         total += res.objective
         x0, lam_g, lam_x = res.x, res.lam_g, res.lam_x
     return CycleSolution("per-step", np.array(xs), status, np.array(iters), np.array(times),
-                         total)
+                         total, look_ahead=np.ones(n, int))
+
+
+def _chain(problem: StepProblem, n_steps: int, options: dict | None = None):
+    """The compiled chain of ``n_steps`` steps (built once per problem and length)."""
+    cache = problem.__dict__.setdefault("_chains", {})
+    key = (n_steps, None if not options else tuple(sorted(options.items())))
+    if key not in cache:
+        links = [(problem.pos[f"prev_{name}"], problem.pos[name]) for name in _STATE]
+        cache[key] = bridge.CycleNLP(problem.nlp, links, n_steps, options=options)
+    return cache[key]
+
+
+def _chain_bounds(problem: StepProblem, n_steps: int, first: bool):
+    nlp = problem.nlp
+    b = [np.tile(v, (n_steps, 1)) for v in (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg)]
+    if first:
+        for arr, row in zip(b, _first_step_bounds(problem)):
+            arr[0] = row
+    return b
+
+
+def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool) -> CycleSolution:
+    """Per-step scheme with a look-ahead of ``h`` steps (a receding horizon).
+
+    Each window starts at the next step to keep; near the end of the cycle the window
+    (always ``h`` steps, one compiled solver) ends at the last step and its already kept
+    steps are fixed. A step whose window cannot be solved is retried with the look-ahead
+    doubled, up to :data:`MAX_HORIZON` steps.
+    """
+    th, thd, thdd = _kinematics(kin)
+    n = th.shape[0]
+    pos = problem.pos
+    params = np.array([_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
+    cur = initial_guess(problem, kin)     # best guess per step: kept, planned or initial
+    planned = 0                           # steps [0, planned) of cur come from solves
+    xs, status, iters, times, used = [], [], [], [], []
+    objective = 0.0
+    lam = None
+    t = 0
+    while t < n:
+        size, spent = h, 0.0
+        while True:
+            lo = min(t, n - size)
+            for k in range(max(planned, lo + 1), lo + size):   # extend the plan
+                cur[k] = predicted_start(problem, cur[k - 1], th[k], thd[k])
+            p = params[lo:lo + size].copy()
+            if lo > 0:
+                for name in _STATE:
+                    p[0, pos[f"prev_{name}"]] = xs[lo - 1][pos[name]]
+            lbx, ubx, lbg, ubg = _chain_bounds(problem, size, first=lo == 0)
+            for k in range(t - lo):                  # steps already kept stay as kept
+                lbx[k] = ubx[k] = xs[lo + k]
+            warm = warm_start and lam is not None and lam[0].shape[0] == size
+            solver = _chain(problem, size, WARM_OPTIONS if warm else WINDOW_OPTIONS)
+            start = time.perf_counter()
+            res = solver.solve(cur[lo:lo + size], p, lbx, ubx, lbg, ubg,
+                               lam_g0=lam[0] if warm else None,
+                               lam_x0=lam[1] if warm else None)
+            spent += time.perf_counter() - start
+            if res.success:
+                break
+            if size >= min(MAX_HORIZON, n):
+                _fail(problem, kin, t, res, f"per-step (look-ahead {size} steps)")
+            size, lam = min(2 * size, MAX_HORIZON, n), None
+        cur[lo:lo + size] = res.x
+        planned = max(planned, lo + size)
+        keep = range(t, n) if lo + size >= n else range(t, t + 1)
+        for k in keep:
+            xs.append(res.x[k - lo])
+            status.append(res.status)
+            iters.append(res.iterations)
+            times.append(spent / len(keep))
+            used.append(size)
+            objective += _power(res.x[k - lo][pos["alpha"]], problem.setup.mass_kg,
+                                problem.cost)
+        t = keep[-1] + 1
+        # multipliers of the next window (h steps from t): this window's, shifted
+        lam = None
+        if warm_start and t < n and size == h and min(t, n - h) == lo + 1:
+            lam = (np.vstack([res.lam_g[1:], res.lam_g[-1:]]),
+                   np.vstack([res.lam_x[1:], res.lam_x[-1:]]))
+    return CycleSolution("per-step", np.array(xs), status, np.array(iters),
+                         np.array(times), objective, look_ahead=np.array(used))
+
+
+def _power(alpha, mass, cost: CostParameters) -> float:
+    """Eq. 5.18 in NumPy: metabolic power of one step, W."""
+    a = np.asarray(alpha, float)
+    return float(np.sum(np.asarray(mass) * (cost.sin_coefficient * np.sin(a * np.pi / 2)
+                                            + cost.cos_coefficient
+                                            * (1 - np.cos(a * np.pi / 2)))))
 
 
 def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
@@ -231,20 +361,12 @@ def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
     """The whole cycle as one NLP (see :class:`~.bridge.CycleNLP`)."""
     th, thd, thdd = _kinematics(kin)
     n = th.shape[0]
-    nlp, pos = problem.nlp, problem.pos
     params = np.array([_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
-    lbx = np.tile(nlp.lbx, (n, 1))
-    ubx = np.tile(nlp.ubx, (n, 1))
-    lbg = np.tile(nlp.lbg, (n, 1))
-    ubg = np.tile(nlp.ubg, (n, 1))
-    lbx[0], ubx[0], lbg[0], ubg[0] = _first_step_bounds(problem)
-    links = [(pos[f"prev_{name}"], pos[name]) for name in _STATE]
     start = time.perf_counter()
-    cycle = bridge.CycleNLP(nlp, links, params, lbx, ubx, lbg, ubg,
-                            options={**CYCLE_OPTIONS, **(options or {})})
+    cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})})
     if x0 is None:
         x0 = initial_guess(problem, kin)
-    res = cycle.solve(x0)
+    res = cycle.solve(x0, params, *_chain_bounds(problem, n, first=True))
     elapsed = time.perf_counter() - start
     if not res.success:
         raise SolverError(
@@ -252,7 +374,8 @@ def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
             f"steps was not solved: Ipopt says {res.status} after {res.iterations} "
             f"iterations; largest constraint violation {res.max_violation:.3g}")
     return CycleSolution("simultaneous", res.x, [res.status] * n,
-                         np.full(n, res.iterations), np.full(n, elapsed / n), res.objective)
+                         np.full(n, res.iterations), np.full(n, elapsed / n), res.objective,
+                         look_ahead=np.full(n, n))
 
 
 # --------------------------------------------------------------------------- results
@@ -354,6 +477,8 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
             "eom_residual": (("time", "dof"), ev["residual"]),
             "iterations": (("time",), solution.iterations),
             "solve_time_s": (("time",), solution.solve_s),
+            "look_ahead_steps": (("time",), solution.look_ahead if solution.look_ahead
+                                 is not None else np.ones(len(solution.solve_s), int)),
             "f_max_N": (("muscle",), fmax),
             "muscle_rest_length_m": (("muscle",), setup.rest_length_m),
             "muscle_mass_kg": (("muscle",), setup.mass_kg),
