@@ -70,16 +70,24 @@ def main(argv=None) -> int:
     print(f"simultaneous: {out['simultaneous_s']:.1f} s, {out['simultaneous_iterations']} "
           f"iterations, EOM residual {out['simultaneous_eom_residual']:.1e}")
 
-    t0 = time.perf_counter()
-    try:
-        steps = sc.solve_per_step(problem, kin)
-        out["per_step_scheme"] = {"ok": True, "s": time.perf_counter() - t0,
-                                  "median_step_s": float(np.median(steps.solve_s))}
-        print(f"per-step scheme: {out['per_step_scheme']['s']:.1f} s")
-    except SolverError as exc:
-        out["per_step_scheme"] = {"ok": False, "s": time.perf_counter() - t0,
-                                  "error": str(exc)}
-        print(f"per-step scheme: stops: {exc}")
+    out["per_step_scheme"] = {}
+    for h in sorted({1, sc.PER_STEP_HORIZON}):
+        t0 = time.perf_counter()
+        try:
+            steps = sc.solve_per_step(problem, kin, horizon=h)
+            ds_h = sc.to_dataset(problem, steps, kin, synthetic=True)
+            r = {"ok": True, "s": time.perf_counter() - t0,
+                 "median_step_s": float(np.median(steps.solve_s)),
+                 "objective": float(steps.objective),
+                 "max_eom_residual": float(ds_h.attrs["max_eom_residual"])}
+            print(f"per-step scheme, look-ahead {h}: {r['s']:.1f} s, median "
+                  f"{r['median_step_s'] * 1e3:.0f} ms/step, Σ power {r['objective']:.1f} W "
+                  f"(simultaneous {joint.objective:.1f} W), EOM residual "
+                  f"{r['max_eom_residual']:.1e}")
+        except SolverError as exc:
+            r = {"ok": False, "s": time.perf_counter() - t0, "error": str(exc)}
+            print(f"per-step scheme, look-ahead {h}: stops: {exc}")
+        out["per_step_scheme"][str(h)] = r
 
     # per-step problems along the simultaneous solution
     th, thd, thdd = (np.asarray(kin[v].values) for v in ("theta", "theta_dot", "theta_ddot"))
@@ -88,6 +96,7 @@ def main(argv=None) -> int:
     # every per-step problem starts from Appendix B's initial guess (the previous state
     # advanced by Newmark's rule), for Ipopt and for SLSQP alike
     times, resid, lam = [], [], (None, None)
+    ipopt_x = {}
     for t in range(1, args.steps):
         p = sc._params(problem, th[t], thd[t], thdd[t], x_ref[t - 1])
         start = sc.predicted_start(problem, x_ref[t - 1], th[t], thd[t])
@@ -98,6 +107,7 @@ def main(argv=None) -> int:
         if not res.success:
             print(f"  step {t + 1}: Ipopt {res.status}")
             continue
+        ipopt_x[t] = res.x
         _, g = nlp.evaluate(res.x, p)
         resid.append(float(np.max(np.abs(g[pos["eom"]]))))
         lam = (res.lam_g, res.lam_x)
@@ -125,18 +135,22 @@ def main(argv=None) -> int:
         print(f"per-step problems, Ipopt via NL file: median {np.median(nl_times):.2f} s/step "
               f"({out['ipopt_nl']['ratio']:.0f}× the CasADi translation)")
 
-    sq_times, sq_res = [], []
+    sq_times, sq_res, sq_cost = [], [], []
     for t in picks[:args.slsqp_steps]:
         p = sc._params(problem, th[t], thd[t], thdd[t], x_ref[t - 1])
         r = solve_step_penalty(problem, p, sc.predicted_start(problem, x_ref[t - 1], th[t],
                                                                thd[t]))
         sq_times.append(r.seconds)
         sq_res.append(r.max_eom_residual)
+        ref = nlp.evaluate(ipopt_x.get(t, x_ref[t]), p)[0]
+        sq_cost.append(r.power_W / ref)
         print(f"  SLSQP step {t + 1}: {r.seconds:.1f} s, {r.iterations} iterations, "
-              f"EOM residual {r.max_eom_residual:.2e} ({r.message})")
+              f"EOM residual {r.max_eom_residual:.2e}, power {r.power_W:.2f} W against "
+              f"Ipopt's {ref:.2f} W ({r.message})")
     if sq_times:
         out["slsqp_penalty"] = {"median_step_s": float(np.median(sq_times)),
                                 "max_eom_residual": float(max(sq_res)),
+                                "power_vs_ipopt": [float(c) for c in sq_cost],
                                 "ratio": float(np.median(sq_times) / np.median(times))}
         print(f"per-step problems, SLSQP on the penalty of Appendix B: median "
               f"{np.median(sq_times):.1f} s/step ({out['slsqp_penalty']['ratio']:.0f}× slower), "
