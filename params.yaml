@@ -40,6 +40,16 @@ stability:
   ami_bins: 16           # histogram partitions of the AMI estimate (TISEAN default)
   ami_smooth: 9          # lags of the moving average before the AMI minimum (trunkdyn choice)
 
+sensitivity:
+  # lambda_max and the fatigue ANOVA for other choices, one at a time around the stability
+  # section's n, Td and fit window (Ch. 3, Discussion: n = 6 and Td = 200 ms were fixed
+  # for every trial although each trial's own values varied). trunkdyn.sensitivity.
+  dims: [3, 4, 5, 6, 7, 8]               # embedding dimension n (Ch. 3: FNN dimensions 3-7)
+  delays_samples: [10, 20, 30, 40, 60, 100]  # samples at 1/150 s = 67-667 ms (Ch. 3: 30 = 200 ms)
+  fit_start_ms: [0, 250, 500]            # ms, fit window start, with the default end
+  fit_end_ms: [500, 1000, 1500, 2000, 3000]  # ms, fit window end, with the default start (<= horizon)
+  grid: true                             # also every dims x delays_samples pair (default fit)
+
 synth:
   # SYNTHETIC cohort model (lib/trunkdyn/synth/cohort.py documents every term).
   seed: 20080901
@@ -92,6 +102,11 @@ model:
 muscle_forces:
   scheme: simultaneous          # simultaneous | per-step (the dissertation's)
   n_steps: 60                   # time steps per 2-s cycle (Appendix B)
+  # Steps each per-step solve looks ahead (trunkdyn choice). 1 is Appendix B's scheme, each
+  # step alone: linked by Newmark's rule under the rate bounds below it is infeasible
+  # within a few steps (subject 1: step 5); subject 1 also fails with 2, subject 5 with
+  # 3, 4 and 6. A step whose window fails is retried with the look-ahead doubled (up to 16).
+  per_step_look_ahead: 8
   cost_sin_coefficient: 37.0    # W/kg, eq. 5.18 (Appendix B's code has 74/4 = 18.5)
   cost_cos_coefficient: 55.5    # W/kg, eq. 5.18
   # Bounds per body (thorax, L1..L5): Appendix B's LB/UB (Sun et al. 2004), mm-based units.
@@ -108,3 +123,9 @@ muscle_forces:
   az_mm_s2_lower: [-100.0, -100.0, -100.0, -100.0, -100.0, -100.0]
   az_mm_s2_upper: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0]
   ipopt_tol: 1.0e-08            # Ipopt convergence tolerance (Ipopt's default)
+
+compute:
+  # Where per-trial work runs (trunkdyn.parallel); results are identical either way.
+  scheduler_address: null  # null: on this machine; else a running Dask scheduler, e.g.
+                           # tcp://host:8786 (the environment variable TRUNKDYN_SCHEDULER overrides)
+  workers: 2             # worker processes of the local Dask cluster (1 thread each); 0 or 1: in-process

@@ -53,9 +53,11 @@ def _copy_repo(dst: Path) -> None:
 
 
 def test_dvc_pipeline_reduced(tmp_path):
-    """`dvc repro` on a 2-subject cohort and one model subject with an 8-step cycle: runs,
-    is a no-op the second time, and a stability parameter reruns the trials but not the
-    synthetic cohort nor the muscle forces; a model parameter reruns the muscle forces."""
+    """`dvc repro` on a 2-subject cohort and one model subject with an 8-step cycle: runs
+    every stage, is a no-op the second time, and a stability parameter reruns the trials
+    but not the synthetic cohort nor the muscle forces; a model parameter reruns the muscle
+    forces. (The reruns are checked on the study's results, without re-rendering the
+    notebooks and the book, whose stages are tested above and in test_book/test_report.)"""
     dvc = Path(sys.executable).with_name("dvc")
     if not dvc.exists():
         pytest.skip("dvc is not installed in this environment")
@@ -79,12 +81,14 @@ def test_dvc_pipeline_reduced(tmp_path):
     assert (repo / "results/html/03_fatigue_stability.html").exists()
     assert (repo / "results/muscles/sub1.nc").exists()
     assert (repo / "results/html/06_muscle_forces.html").exists()
+    assert (repo / "results/book/index.html").exists()
     again = run(str(dvc), "repro")
     assert again.returncode == 0
     assert "Running stage" not in again.stdout, again.stdout
     params["stability"]["fit_s"] = [0.0, 1.0]
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    third = run(str(dvc), "repro")
+    results = ("stats_synthetic", "stats_published", "tables_6")
+    third = run(str(dvc), "repro", *results)
     assert third.returncode == 0, third.stderr[-2000:]
     assert "Running stage 'trials@S01-before_symmetric_constrained'" in third.stdout
     assert "Running stage 'synth'" not in third.stdout
@@ -92,7 +96,158 @@ def test_dvc_pipeline_reduced(tmp_path):
     assert "Running stage 'muscle_forces@1'" not in third.stdout
     params["model"]["stiffness_gain"] = 8.0
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    fourth = run(str(dvc), "repro")
+    fourth = run(str(dvc), "repro", *results)
     assert fourth.returncode == 0, fourth.stderr[-2000:]
     assert "Running stage 'muscle_forces@1'" in fourth.stdout
     assert "Running stage 'trials@S01-before_symmetric_constrained'" not in fourth.stdout
+
+
+# ---- an interrupted `dvc repro`; no pickle files among the outputs ----------------------
+
+def _dvc_repo(tmp_path: Path, edit) -> tuple:
+    """A git-initialised copy of the repository with ``edit(params)`` applied to its
+    params.yaml; returns (repo, dvc executable, environment, run)."""
+    dvc = Path(sys.executable).with_name("dvc")
+    if not dvc.exists():
+        pytest.skip("dvc is not installed in this environment")
+    repo = tmp_path / "repo"
+    repo.mkdir()
+    _copy_repo(repo)
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    edit(params)
+    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    env = dict(os.environ, PATH=str(dvc.parent) + os.pathsep + os.environ.get("PATH", ""))
+    env.pop("TRUNKDYN_SCHEDULER", None)
+    run = lambda *a: subprocess.run(a, cwd=repo, env=env, capture_output=True, text=True,  # noqa: E731
+                                    timeout=1800)
+    for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
+                ["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "t"]):
+        assert run(*cmd).returncode == 0
+    return repo, dvc, env, run
+
+
+def _output_files(repo: Path) -> list[Path]:
+    """Every file the pipeline wrote: results/, data/ but the git files, DVC's cache."""
+    tracked = set(subprocess.run(["git", "ls-files"], cwd=repo, capture_output=True, text=True,
+                                 check=True).stdout.splitlines())
+    out = []
+    for top in ("results", "data", ".dvc/cache"):
+        for p in sorted((repo / top).rglob("*")):
+            if p.is_file() and str(p.relative_to(repo)) not in tracked:
+                out.append(p)
+    return out
+
+
+def _is_pickle(path: Path) -> bool:
+    """Pickle by name or by content (protocol 2-5 opcodes: PROTO n ... STOP)."""
+    if path.suffix.lower() in (".pkl", ".pickle", ".joblib", ".pck"):
+        return True
+    with open(path, "rb") as fh:
+        head = fh.read(2)
+        fh.seek(max(0, path.stat().st_size - 1))
+        tail = fh.read(1)
+    return len(head) == 2 and head[0] == 0x80 and 2 <= head[1] <= 5 and tail == b"."
+
+
+def _check_outputs_sound(repo: Path) -> None:
+    """Every netCDF opens, every JSON parses, no temporary or pickle file anywhere."""
+    import json
+
+    import xarray as xr
+
+    files = _output_files(repo)
+    assert not [p for p in files if p.name.endswith(".tmp")]
+    assert not [p for p in files if _is_pickle(p)]
+    results = [p for p in files if p.parts[len(repo.parts)] == "results"]
+    nc = [p for p in results if p.suffix == ".nc"]
+    assert nc
+    for p in nc:
+        with xr.open_dataset(p, engine="scipy") as ds:
+            ds.load()
+    for p in results:
+        if p.suffix == ".json":
+            json.loads(p.read_text())
+
+
+def _interrupt_and_rerun(repo, dvc, env, run, targets: list[str]) -> None:
+    """Start `dvc repro`, SIGKILL its process group once the first per-trial result is
+    written, then `dvc repro` again: rc 0, sound outputs, `dvc status` clean."""
+    import signal
+    import time
+
+    log = (repo.parent / "killed.log").open("w")
+    proc = subprocess.Popen([str(dvc), "repro", *targets], cwd=repo, env=env, stdout=log,
+                            stderr=subprocess.STDOUT, start_new_session=True)
+    trials = repo / "results" / "trials"
+    deadline = time.monotonic() + 600
+    while proc.poll() is None and time.monotonic() < deadline:
+        if list(trials.glob("*/*.nc")):
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, "dvc repro ended before it could be interrupted"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    log.close()
+    assert proc.returncode == -signal.SIGKILL
+    cohort = yaml.safe_load((repo / "params.yaml").read_text())["cohort"]
+    expected = len(cohort["subjects"]) * len(cohort["conditions"]) * 2
+    assert len(list(trials.glob("*/*.nc"))) < expected        # interrupted mid-pipeline
+    left = sorted(str(p.relative_to(repo)) for p in (repo / "results").rglob("*"))
+    again = run(str(dvc), "repro", *targets)
+    assert again.returncode == 0, (left, again.stdout[-3000:] + again.stderr[-3000:])
+    assert "Running stage 'synth'" not in again.stdout        # finished stages are kept
+    _check_outputs_sound(repo)
+    status = run(str(dvc), "status", *targets)
+    assert status.returncode == 0, status.stderr
+    assert "up to date" in status.stdout, status.stdout
+
+
+def _tiny_cohort(params: dict) -> None:
+    """One SYNTHETIC subject, two conditions, 30-s trials analysed over 10 cycles."""
+    params["cohort"]["subjects"] = ["S01"]
+    params["cohort"]["conditions"] = ["before_symmetric_constrained",
+                                      "after_symmetric_constrained"]
+    params["synth"]["duration_s"] = 30.0
+    params["preprocess"].update(drop_first=2, keep=10, drop_last=1, resample=3000)
+
+
+def test_interrupted_dvc_repro_reruns_cleanly_reduced(tmp_path):
+    """synth → trials → aggregate (and a JSON stage) on a tiny cohort, killed in the
+    first trials stage and run again."""
+    import xarray as xr
+
+    repo, dvc, env, run = _dvc_repo(tmp_path, _tiny_cohort)
+    _interrupt_and_rerun(repo, dvc, env, run, ["aggregate", "stats_published"])
+    with xr.open_dataset(repo / "results/stability.nc", engine="scipy") as ds:
+        assert int(ds.attrs["trials"]) == 4
+    assert (repo / "results/stats/published.json").exists()
+
+
+@pytest.mark.slow
+def test_interrupted_dvc_repro_reruns_cleanly_full(tmp_path):
+    """The whole pipeline (as in test_dvc_pipeline_reduced: 2 subjects, model subject 1
+    over 8 steps), killed in the first trials stage and run again."""
+    def edit(params):
+        params["cohort"]["subjects"] = ["S01", "S02"]
+        params["model"]["subjects"] = [1]
+        params["muscle_forces"]["n_steps"] = 8
+
+    repo, dvc, env, run = _dvc_repo(tmp_path, edit)
+    _interrupt_and_rerun(repo, dvc, env, run, [])
+    assert (repo / "results/html/06_muscle_forces.html").exists()
+
+
+def test_pickle_detector(tmp_path):
+    """_is_pickle finds a pickle by content whatever its name, and not a netCDF or JSON."""
+    import pickle
+
+    import xarray as xr
+
+    (tmp_path / "a.bin").write_bytes(pickle.dumps({"x": [1.0, 2.0]}, protocol=4))
+    (tmp_path / "b.dat").write_bytes(pickle.dumps("y", protocol=2))
+    xr.Dataset({"v": ("t", [1.0, 2.0])}).to_netcdf(tmp_path / "c.nc", engine="scipy",
+                                                   format="NETCDF3_64BIT")
+    (tmp_path / "d.json").write_text('{"a": 1}\n')
+    (tmp_path / "e.pkl").write_text("")
+    assert [_is_pickle(tmp_path / n) for n in ("a.bin", "b.dat", "c.nc", "d.json", "e.pkl")] \
+        == [True, True, False, False, True]

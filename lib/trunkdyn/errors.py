@@ -6,7 +6,7 @@ into one line on standard error and exit status 2.
 
 from __future__ import annotations
 
-__all__ = ["TrunkdynError", "InputError", "SolverError"]
+__all__ = ["TrunkdynError", "InputError", "SolverError", "ComputeError"]
 
 
 class TrunkdynError(Exception):
@@ -32,6 +32,11 @@ class InputError(TrunkdynError, ValueError):
         self.where = where
         super().__init__(self.__str__())
 
+    def __reduce__(self):
+        # Keep problem, source and where when the error crosses a process boundary
+        # (a Dask worker raising it for the client to re-raise).
+        return (_rebuild_input_error, (type(self), self.problem, self.source, self.where))
+
     def __str__(self) -> str:
         prefix = ""
         if self.source:
@@ -46,3 +51,11 @@ class InputError(TrunkdynError, ValueError):
 
 class SolverError(TrunkdynError, RuntimeError):
     """A numerical solve failed or did not converge."""
+
+
+class ComputeError(TrunkdynError, RuntimeError):
+    """The parallel machinery failed: a worker died, the cluster went away."""
+
+
+def _rebuild_input_error(cls, problem, source, where):
+    return cls(problem, source=source, where=where)

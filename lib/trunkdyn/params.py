@@ -7,12 +7,14 @@ file over the defaults and checks every key and type, naming the offending key.
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 
 import yaml
 
 from . import kinematics as kin
 from . import stability as st
+from . import sensitivity as _sens
 from .errors import InputError
 from .optimize.formulation import APPENDIX_B_BOUNDS as _BOUNDS
 from .synth.cohort import SynthParams
@@ -44,6 +46,16 @@ DEFAULTS: dict = {
         "ami_bins": st.AMI_BINS,
         "ami_smooth": st.AMI_SMOOTH,
     },
+    # trunkdyn.sensitivity: λmax and the fatigue ANOVA for other n, Td and fit windows,
+    # one at a time around the stability section's defaults (Ch. 3, Discussion:
+    # n and Td were fixed for every trial).
+    "sensitivity": {
+        "dims": list(_sens.DEFAULT_DIMS),                      # n; Ch. 3: FNN range 3-7
+        "delays_samples": list(_sens.DEFAULT_DELAYS_SAMPLES),  # samples at 1/150 s
+        "fit_start_ms": list(_sens.DEFAULT_FIT_START_MS),      # ms, fit window starts
+        "fit_end_ms": list(_sens.DEFAULT_FIT_END_MS),          # ms, fit window ends
+        "grid": True,                                          # also every n × Td
+    },
     "cohort": {
         # Ch. 3: ten subjects; conditions fatigue × task × pelvis (2 replicates each).
         "subjects": [f"S{k:02d}" for k in range(1, 11)],
@@ -73,6 +85,7 @@ DEFAULTS: dict = {
     "muscle_forces": {
         "scheme": "simultaneous",          # simultaneous | per-step
         "n_steps": 60,                     # Appendix B: 60 steps per cycle
+        "per_step_look_ahead": 8,          # steps; 1 = Appendix B's step-alone scheme
         "cost_sin_coefficient": 37.0,      # eq. 5.18 (Appendix B code: 18.5)
         "cost_cos_coefficient": 55.5,      # eq. 5.18
         **{f"{name}_{side}": list(getattr(_BOUNDS, name)[k])
@@ -80,7 +93,29 @@ DEFAULTS: dict = {
            for k, side in enumerate(("lower", "upper"))},
         "ipopt_tol": 1e-8,
     },
+    # Where per-trial work runs (trunkdyn.parallel); never changes a result.
+    "compute": {
+        "scheduler_address": None,         # None: local; else a Dask scheduler, tcp://host:8786
+        "workers": 2,                      # local worker processes; 0 or 1: in-process
+    },
 }
+
+# Keys whose default is None: the type a value must have when one is given.
+_NULLABLE = {"stability.theiler_samples": int, "compute.scheduler_address": str}
+
+# Text keys (or lists of text) with a fixed set of values.
+_CHOICES = {
+    "preprocess.angles": ("relative", "appendix_b"),
+    "model.rest_posture": ("cycle_start", "upright", "mean"),
+    "muscle_forces.scheme": ("simultaneous", "per-step"),
+}
+
+
+def _check_choice(where: str, value: str) -> None:
+    allowed = _CHOICES.get(where)
+    if allowed is not None and value not in allowed:
+        raise InputError(f"parameter {where!r} must be one of {', '.join(allowed)}, "
+                         f"got {value!r}")
 
 
 def _merge(base: dict, over: dict, path: str) -> dict:
@@ -92,10 +127,24 @@ def _merge(base: dict, over: dict, path: str) -> dict:
         ref = base[key]
         if isinstance(ref, dict):
             if not isinstance(value, dict):
-                raise InputError(f"parameter {where!r} must be a mapping")
+                got = "it is empty" if value is None else f"got {value!r}"
+                raise InputError(f"parameter {where!r} must be a mapping of keys ({got}); "
+                                 f"remove it to use the defaults")
             out[key] = _merge(ref, value, where)
             continue
-        if ref is None or value is None:
+        if value is None:
+            if ref is not None:
+                raise InputError(f"parameter {where!r} has no value; give one or remove the "
+                                 f"line to use the default ({ref!r})")
+            out[key] = None
+            continue
+        if ref is None:
+            kind = _NULLABLE.get(where)
+            if kind is None:  # pragma: no cover - every None default is in _NULLABLE
+                raise AssertionError(f"no type known for parameter {where!r}")
+            if isinstance(value, bool) or not isinstance(value, kind):
+                name = {"int": "a whole number", "str": "text"}[kind.__name__]
+                raise InputError(f"parameter {where!r} must be {name} or null, got {value!r}")
             out[key] = value
             continue
         if isinstance(ref, bool) != isinstance(value, bool):
@@ -103,28 +152,34 @@ def _merge(base: dict, over: dict, path: str) -> dict:
         if isinstance(ref, (int, float)) and not isinstance(ref, bool):
             if not isinstance(value, (int, float)):
                 raise InputError(f"parameter {where!r} must be a number, got {value!r}")
-            if isinstance(ref, int) and not isinstance(ref, bool) and int(value) != value:
+            if isinstance(ref, int) and not float(value).is_integer():
                 raise InputError(f"parameter {where!r} must be a whole number, got {value!r}")
             out[key] = type(ref)(value)
         elif isinstance(ref, list) and ref and isinstance(ref[0], str):
             if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-                raise InputError(f"parameter {where!r} must be a non-empty list of names")
+                raise InputError(f"parameter {where!r} must be a non-empty list of names, "
+                                 f"got {value!r}")
+            for v in value:
+                _check_choice(where, v)
             out[key] = list(value)
         elif isinstance(ref, list) and ref and isinstance(ref[0], int):
             if (not isinstance(value, list) or not value
                     or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)):
-                raise InputError(f"parameter {where!r} must be a non-empty list of whole numbers")
+                raise InputError(f"parameter {where!r} must be a non-empty list of whole "
+                                 f"numbers, got {value!r}")
             out[key] = list(value)
         elif isinstance(ref, list):
             if not isinstance(value, list) or len(value) != len(ref):
-                raise InputError(f"parameter {where!r} must be a list of {len(ref)} values")
-            try:
-                out[key] = [float(v) for v in value]
-            except (TypeError, ValueError):
-                raise InputError(f"parameter {where!r} must hold numbers, got {value!r}") from None
+                got = f"{len(value)} values" if isinstance(value, list) else repr(value)
+                raise InputError(f"parameter {where!r} must be a list of {len(ref)} values, "
+                                 f"got {got}")
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+                raise InputError(f"parameter {where!r} must hold numbers, got {value!r}")
+            out[key] = [float(v) for v in value]
         elif isinstance(ref, str):
             if not isinstance(value, str):
                 raise InputError(f"parameter {where!r} must be text, got {value!r}")
+            _check_choice(where, value)
             out[key] = value
         else:  # pragma: no cover
             out[key] = value
@@ -132,7 +187,14 @@ def _merge(base: dict, over: dict, path: str) -> dict:
 
 
 def load_params(path: str | Path | None = None) -> dict:
-    """Defaults merged with ``path`` (a ``params.yaml``); unknown or ill-typed keys raise."""
+    """Defaults merged with ``path`` (a ``params.yaml``), every key checked.
+
+    A section or key left out takes its default. Everything given is checked against the
+    default's type: an unknown key, a value of the wrong type, a list of the wrong length,
+    a text value outside its choices, or a key written with no value (YAML null) where
+    the default is not null raises :class:`~trunkdyn.errors.InputError` naming the file,
+    the line and the dotted key (``stability.dim``); so does invalid YAML (with its line).
+    """
     if path is None:
         return copy.deepcopy(DEFAULTS)
     try:
@@ -151,7 +213,29 @@ def load_params(path: str | Path | None = None) -> dict:
     try:
         return _merge(DEFAULTS, data, "")
     except InputError as exc:
-        raise InputError(exc.problem, source=str(path)) from None
+        key = re.search(r"parameter '([^']+)'", exc.problem)
+        line = None if key is None else _key_line(text, key.group(1))
+        raise InputError(exc.problem, source=str(path),
+                         where=None if line is None else f"line {line}") from None
+
+
+def _key_line(text: str, dotted: str) -> int | None:
+    """1-based line of the key ``section.key`` in the YAML ``text`` (None if absent)."""
+    try:
+        node = yaml.compose(text)
+    except yaml.YAMLError:  # pragma: no cover - text was parsed before
+        return None
+    line = None
+    for part in dotted.split("."):
+        if not isinstance(node, yaml.MappingNode):
+            return line
+        for k, v in node.value:
+            if k.value == part:
+                line, node = k.start_mark.line + 1, v
+                break
+        else:
+            return line
+    return line
 
 
 def cohort_subjects(params: dict) -> list[int]:
@@ -187,6 +271,9 @@ def model_options(params: dict) -> dict:
     if f["scheme"] not in ("simultaneous", "per-step"):
         raise InputError(f"parameter 'muscle_forces.scheme' must be simultaneous or "
                          f"per-step, got {f['scheme']!r}")
+    if not f["per_step_look_ahead"] >= 1:
+        raise InputError(f"parameter 'muscle_forces.per_step_look_ahead' must be at least 1 "
+                         f"step, got {f['per_step_look_ahead']}")
     if f["n_steps"] < 2:
         raise InputError(f"parameter 'muscle_forces.n_steps' must be at least 2, "
                          f"got {f['n_steps']}")
@@ -216,5 +303,6 @@ def model_options(params: dict) -> dict:
                                cos_coefficient=f["cost_cos_coefficient"]),
         "scheme": f["scheme"],
         "n_steps": int(f["n_steps"]),
+        "look_ahead": int(f["per_step_look_ahead"]),
         "ipopt": {"ipopt.tol": f["ipopt_tol"]},
     }

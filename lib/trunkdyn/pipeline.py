@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -138,25 +138,41 @@ def synth_stage(out_dir, params: dict) -> dict:
             "directory": str(out), "synthetic": True}
 
 
-def trials_stage(raw_dir, subject: str, condition: str, out_dir, params: dict) -> list[str]:
+def _labelled_trial(path, params: dict, subject: str) -> xr.Dataset:
+    """:func:`analyze_trial` with the subject and trial name in the attributes."""
+    res = analyze_trial(path, params)
+    res.attrs["subject"] = subject
+    res.attrs["condition"] = Path(path).stem
+    return res
+
+
+def trials_stage(raw_dir, subject: str, condition: str, out_dir, params: dict, *,
+                 progress: bool = False) -> list[str]:
     """Analyse the replicates of one subject × condition; one netCDF per trial.
 
     ``condition`` is ``<fatigue>_<task>_<pelvis>``; files
-    ``<raw_dir>/<subject>/<condition>_r<k>.exp`` (or ``.c3d``) are analysed.
+    ``<raw_dir>/<subject>/<condition>_r<k>.exp`` (or ``.c3d``) are analysed, through
+    :func:`trunkdyn.parallel.map_items` on the Dask cluster of
+    ``compute.scheduler_address`` (or ``TRUNKDYN_SCHEDULER``) if one is given, else in
+    this process: a local cluster is not started for a stage's two replicates, since its
+    start-up (measured on 2 cores: about 1 s, then about 4 s in each worker to import the
+    library and load the compiled kernels) exceeds their analysis (about 1 s in-process).
     """
+    from .parallel import compute_options, map_items
+
     raw = Path(raw_dir) / subject
     files = sorted(list(raw.glob(f"{condition}_r*.exp")) + list(raw.glob(f"{condition}_r*.c3d")))
     if not files:
         raise InputError(f"no trials {condition}_r*.exp or .c3d", source=str(raw))
-    results = []
-    for f in files:  # analyse every replicate before writing any: a bad file leaves no output
-        res = analyze_trial(f, params)
-        res.attrs["subject"] = subject
-        res.attrs["condition"] = f.stem
-        results.append((Path(out_dir) / subject / f"{f.stem}.nc", res))
-    for target, res in results:
+    # Every replicate is analysed before any is written: a bad file leaves no output.
+    address = compute_options(params)["scheduler_address"]
+    results = map_items(partial(_labelled_trial, params=params, subject=subject), files,
+                        scheduler_address=address, workers=1, progress=progress,
+                        label=f"{subject} {condition}")
+    targets = [Path(out_dir) / subject / f"{f.stem}.nc" for f in files]
+    for target, res in zip(targets, results):
         write_netcdf(res, target)
-    return [str(target) for target, _ in results]
+    return [str(target) for target in targets]
 
 
 def _scalar_row(path: Path) -> dict:
@@ -241,31 +257,50 @@ def anova_report(df: pd.DataFrame, measures=("lambda_max", "dimension")) -> dict
     return report
 
 
-def _analyze_one(args):
-    path, params = args
+def _analyze_one(path, params: dict):
     res = analyze_trial(path, params)
     return str(path), float(res["lambda_max"]), int(res["dimension"]), int(res["delay"])
 
 
-def analyze_cohort(raw_dir, params: dict | None = None, *, workers: int = 1) -> pd.DataFrame:
-    """Analyse every ``<subject>/<trial>.exp`` under ``raw_dir`` (in parallel processes).
+def analyze_cohort(raw_dir, params: dict | None = None, *, workers: int | None = None,
+                   scheduler_address: str | None = None,
+                   progress: bool = False) -> pd.DataFrame:
+    """Analyse every ``<subject>/<trial>.exp`` under ``raw_dir`` with Dask.
 
-    Results are independent of ``workers`` (each trial is analysed on its own).
+    Parameters
+    ----------
+    raw_dir : path-like
+        Directory of ``<subject>/<trial>.exp``.
+    params : dict, optional
+        Study parameters (default: the dissertation's).
+    workers : int, optional
+        Local worker processes (default ``compute.workers``; 0 or 1: in this process).
+    scheduler_address : str, optional
+        A running Dask scheduler (default ``TRUNKDYN_SCHEDULER``, else
+        ``compute.scheduler_address``); ``workers`` is then ignored.
+    progress : bool
+        Progress bar on standard error.
+
+    Notes
+    -----
+    Results are independent of where they are computed (each trial is analysed on its
+    own, by the same compiled code; :func:`trunkdyn.parallel.map_items` returns them in
+    file order).
     """
+    from .parallel import compute_options, map_items
+
     params = load_params() if params is None else params
     files = sorted(Path(raw_dir).glob("*/*.exp"))
     if not files:
         raise InputError("no sensor files <subject>/<trial>.exp", source=str(raw_dir))
-    jobs = [(f, params) for f in files]
-    if workers > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            out = list(pool.map(_analyze_one, jobs, chunksize=4))
-    else:
-        out = [_analyze_one(j) for j in jobs]
+    comp = compute_options(params)
+    out = map_items(partial(_analyze_one, params=params), files,
+                    scheduler_address=scheduler_address or comp["scheduler_address"],
+                    workers=comp["workers"] if workers is None else workers,
+                    progress=progress, label="trials")
     rows = []
     for path, lam, dim, delay in out:
         p = Path(path)
         rows.append({"subject": p.parent.name, **parse_trial_name(p.stem), "lambda_max": lam,
                      "dimension": dim, "delay": delay})
     return pd.DataFrame(rows)
-

@@ -1,0 +1,231 @@
+"""Scale-out with Dask: same results as a serial run, library errors kept, progress on stderr.
+
+A small SYNTHETIC cohort (2 subjects × 8 conditions × 2 replicates, every cell of the
+ANOVA; 30-s trials analysed over 10 cycles) keeps this module to a few tens of seconds.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+import json
+import logging
+import os
+from functools import partial
+from pathlib import Path
+
+import dask
+import pytest
+import xarray as xr
+
+from trunkdyn import parallel, pipeline
+from trunkdyn.errors import ComputeError, InputError
+from trunkdyn.params import load_params
+from trunkdyn.synth import SynthParams, write_cohort
+
+from .conftest import run_cli
+
+CONDITIONS = tuple(load_params()["cohort"]["conditions"])
+
+
+def _short_params() -> dict:
+    params = load_params()
+    params["cohort"]["subjects"] = ["S01", "S02"]
+    params["cohort"]["conditions"] = list(CONDITIONS)
+    params["preprocess"].update(drop_first=2, keep=10, drop_last=1, resample=3000)
+    return params
+
+
+@pytest.fixture(scope="module")
+def raw(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("raw")
+    trials = [(*c.split("_"), r) for c in CONDITIONS for r in (1, 2)]
+    write_cohort(out, SynthParams(duration_s=30.0), subjects=[1, 2], trials=trials)
+    return out
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    """An already running 2-worker Dask cluster, reached through its address; a worker
+    that dies is not retried (so that test is quick)."""
+    from distributed import LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=":0",
+                          silence_logs=logging.CRITICAL) as c:
+            yield c
+
+
+def _sha(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _run_study(raw, out: Path, params: dict) -> dict:
+    """trials stage for every subject × condition, then aggregate and the ANOVA JSON."""
+    for s in params["cohort"]["subjects"]:
+        for c in params["cohort"]["conditions"]:
+            pipeline.trials_stage(raw, s, c, out / "trials", params)
+    ds = pipeline.aggregate(out / "trials", out / "stability.nc",
+                            subjects=params["cohort"]["subjects"],
+                            conditions=params["cohort"]["conditions"])
+    report = pipeline.anova_report(pipeline.dataset_to_trials(ds))
+    (out / "stats.json").write_text(json.dumps(report, indent=2) + "\n")
+    return {str(p.relative_to(out)): _sha(p) for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def test_cluster_run_is_bit_identical_to_serial(raw, cluster, tmp_path):
+    params = _short_params()
+    serial = _run_study(raw, tmp_path / "serial", params)
+    assert len([k for k in serial if k.endswith(".nc")]) == 32 + 1
+    remote = dict(params, compute={"scheduler_address": cluster.scheduler_address,
+                                   "workers": 2})
+    dist = _run_study(raw, tmp_path / "cluster", remote)
+    assert dist == serial  # every netCDF and the JSON, byte for byte
+    for name in serial:
+        if name.endswith(".nc"):
+            with xr.open_dataset(tmp_path / "serial" / name, engine="scipy") as a, \
+                    xr.open_dataset(tmp_path / "cluster" / name, engine="scipy") as b:
+                xr.testing.assert_identical(a.load(), b.load())
+
+
+def _trial_and_store(path, params):
+    """The per-trial Dataset, and the kind of store of the worker that computed it."""
+    from distributed import get_worker
+
+    ds = pipeline._labelled_trial(path, params, Path(path).parent.name)
+    return ds, type(get_worker().data).__name__
+
+
+def test_local_cluster_matches_in_process(raw, tmp_path):
+    """Per-trial Datasets computed on a 2-worker LocalCluster (started by map_items):
+    identical to in-process ones, in input order, written byte for byte the same; the
+    workers keep data in a plain dict (nothing spilled to disk, so nothing pickled)."""
+    params = _short_params()
+    files = sorted(raw.glob("S0*/before_*.exp"))[::-1]           # 8 trials, reversed
+    on_cluster = parallel.map_items(partial(_trial_and_store, params=params), files,
+                                    workers=2)
+    assert {store for _, store in on_cluster} == {"dict"}
+    for k, (f, (ds, _)) in enumerate(zip(files, on_cluster)):
+        assert ds.attrs["condition"] == f.stem                   # input order
+        serial = pipeline._labelled_trial(f, params, f.parent.name)
+        xr.testing.assert_identical(ds, serial)
+        pipeline.write_netcdf(ds, tmp_path / f"cluster{k}.nc")
+        pipeline.write_netcdf(serial, tmp_path / f"serial{k}.nc")
+        assert _sha(tmp_path / f"cluster{k}.nc") == _sha(tmp_path / f"serial{k}.nc")
+
+
+def test_map_items_in_process():
+    assert parallel.map_items(abs, [-3, 2, -1], workers=0) == [3, 2, 1]
+    assert parallel.map_items(abs, [-3, 2, -1], workers=1, progress=True) == [3, 2, 1]
+    assert parallel.map_items(abs, [], workers=2) == []
+    with pytest.raises(InputError, match="workers must be"):
+        parallel.map_items(abs, [1], workers=-1)
+
+
+def test_library_error_in_a_worker_is_reraised_unchanged(raw, cluster, tmp_path):
+    params = _short_params()
+    bad = tmp_path / "S09" / "before_symmetric_free_r1.exp"
+    bad.parent.mkdir()
+    bad.write_text((raw / "S01" / "before_symmetric_constrained_r1.exp").read_text()[:-300])
+    fn = partial(pipeline._analyze_one, params=params)
+    with pytest.raises(InputError) as serial:
+        fn(bad)
+    good = sorted(raw.glob("S01/*.exp"))
+    with pytest.raises(InputError) as remote:
+        parallel.map_items(fn, [*good, bad], scheduler_address=cluster.scheduler_address)
+    assert type(remote.value) is InputError
+    assert str(remote.value) == str(serial.value)
+    assert (remote.value.problem, remote.value.source, remote.value.where) == \
+        (serial.value.problem, serial.value.source, serial.value.where)
+
+
+def _die(item):
+    if item == 1:
+        os._exit(3)
+    return item
+
+
+def test_dead_worker_is_a_compute_error(cluster):
+    with pytest.raises(ComputeError, match="worker died"):
+        parallel.map_items(_die, [0, 1, 2], scheduler_address=cluster.scheduler_address)
+
+
+def test_unreachable_scheduler_names_the_setting(monkeypatch):
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 1.0)
+    with pytest.raises(InputError, match="compute.scheduler_address or TRUNKDYN_SCHEDULER"):
+        parallel.map_items(abs, [1, 2], scheduler_address="tcp://127.0.0.1:9")
+
+
+def _numba_cache_stats(_):
+    """Run λmax once in this process; cache hits and misses of its compiled kernels."""
+    import numpy as np
+
+    from trunkdyn.stability import embedding, lyapunov, max_lyapunov
+
+    t = np.arange(3000) / 150.0
+    max_lyapunov(np.sin(2 * np.pi * t / 2.0) + 0.01 * np.sin(7.1 * t), dt=1 / 150.0)
+    hits = misses = 0
+    for kernel in (embedding._kd_build, embedding._kd_theiler_nn, lyapunov._curve_runs):
+        compiled = inspect.getclosurevars(kernel).nonlocals["compiled"]
+        hits += sum(compiled.stats.cache_hits.values())
+        misses += sum(compiled.stats.cache_misses.values())
+    return hits, misses
+
+
+def test_workers_load_numba_kernels_from_the_cache(cluster):
+    _numba_cache_stats(None)  # compiles and writes the cache if this checkout has none
+    stats = parallel.map_items(_numba_cache_stats, [0, 1],
+                               scheduler_address=cluster.scheduler_address)
+    for hits, misses in stats:
+        assert misses == 0 and hits >= 3
+
+
+def test_compute_options_environment_overrides_params():
+    params = _short_params()
+    assert parallel.compute_options(params, environ={}) == {"scheduler_address": None,
+                                                            "workers": 2}
+    params["compute"]["scheduler_address"] = "tcp://a:1"
+    env = {parallel.ENV_SCHEDULER: "tcp://b:2"}
+    assert parallel.compute_options(params, environ=env)["scheduler_address"] == "tcp://b:2"
+    assert parallel.compute_options(params, environ={})["scheduler_address"] == "tcp://a:1"
+    params["compute"]["workers"] = -1
+    with pytest.raises(InputError, match="compute.workers"):
+        parallel.compute_options(params, environ={})
+
+
+def test_cli_cohort_on_a_cluster_via_environment(raw, cluster, tmp_path):
+    """`trunkdyn cohort` with TRUNKDYN_SCHEDULER: the same JSON and CSV as in-process; the
+    progress bar (--progress) goes to stderr, stdout stays JSON."""
+    import yaml
+
+    params = tmp_path / "params.yaml"
+    p = _short_params()
+    params.write_text(yaml.safe_dump({"preprocess": p["preprocess"]}))
+    serial = run_cli("cohort", raw, "--workers", "1", "--params", params,
+                     "--out", tmp_path / "serial.csv", "--json")
+    assert serial.returncode == 0, serial.stderr
+    assert serial.stderr == ""  # not a terminal, no --progress: no bar
+    os.environ[parallel.ENV_SCHEDULER] = cluster.scheduler_address
+    try:
+        remote = run_cli("cohort", raw, "--params", params, "--out", tmp_path / "cluster.csv",
+                         "--json", "--progress")
+    finally:
+        del os.environ[parallel.ENV_SCHEDULER]
+    assert remote.returncode == 0, remote.stderr
+    assert json.loads(remote.stdout) == json.loads(serial.stdout)
+    assert "trials:" in remote.stderr and "/32 " in remote.stderr
+    assert _sha(tmp_path / "serial.csv") == _sha(tmp_path / "cluster.csv")
+
+
+def test_progress_defaults_to_whether_stderr_is_a_terminal():
+    class Stream:
+        def __init__(self, tty):
+            self.tty = tty
+
+        def isatty(self):
+            return self.tty
+
+    assert parallel.show_progress(None, Stream(True)) is True
+    assert parallel.show_progress(None, Stream(False)) is False
+    assert parallel.show_progress(True, Stream(False)) is True     # --progress
+    assert parallel.show_progress(False, Stream(True)) is False    # --no-progress
