@@ -51,3 +51,24 @@ def run_cli(*args, stdin: str | None = None, cwd=None):
 @pytest.fixture
 def cli():
     return run_cli
+
+
+@pytest.fixture(scope="session")
+def tiny_muscle_results(tmp_path_factory):
+    """Subject 1's SYNTHETIC cycle in 8 steps by the per-step scheme, as the pipeline
+    writes it: ``params.yaml``, ``muscles/sub1.nc`` and ``tables_6.csv`` in one directory."""
+    import yaml
+
+    from trunkdyn.params import load_params
+    from trunkdyn.pipeline_model import muscle_forces, tables_6, write_netcdf
+
+    out = tmp_path_factory.mktemp("muscles")
+    over = {"model": {"subjects": [1]},
+            "muscle_forces": {"n_steps": 8, "scheme": "per-step"}}
+    (out / "params.yaml").write_text(yaml.safe_dump(over))
+    params = load_params(out / "params.yaml")
+    ds, _ = muscle_forces(1, params)
+    write_netcdf(ds, out / "muscles" / "sub1.nc")
+    tables_6([out / "muscles" / "sub1.nc"], out / "tables_6.csv")
+    return {"dir": out, "params_path": out / "params.yaml", "params": params,
+            "nc": out / "muscles" / "sub1.nc", "tables": out / "tables_6.csv", "ds": ds}

@@ -178,20 +178,57 @@ def test_notebook_02_full(tmp_path):
 
 
 _NB03_INPUTS = ("data/synthetic/S01/before_symmetric_constrained_r1.exp", "results/stability.nc",
-                "results/stats/published.json", "results/stats/synthetic.json")
+                "results/stats/published.json", "results/stats/synthetic.json",
+                "results/sensitivity.nc", "results/trials")
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(not all((ROOT / p).exists() for p in _NB03_INPUTS),
                     reason="notebook 03 needs the pipeline outputs (trunkdyn synth/trials/"
-                           "aggregate/stats)")
+                           "aggregate/stats/sensitivity)")
 def test_notebook_03(tmp_path):
     nb = run_notebook(NOTEBOOKS / "03_fatigue_stability.ipynb", tmp_path / "03.ipynb",
                       tmp_path / "03.html", cwd=ROOT)
     text, images = _outputs(nb)
-    assert images >= 11
+    assert images >= 14                    # + sensitivity figure, grid, divergence view
     assert "identical to kinematics.preprocess: True" in text
     assert "agrees with a fresh ANOVA" in text and ": True" in text
+    assert "default setting reproduces the pipeline's λmax of every trial: True" in text
+    assert "equals the λmax stored by the pipeline: True" in text
+    assert "interactive controls" in text
     html = (tmp_path / "03.html").read_text(encoding="utf-8")
     assert "SYNTHETIC" in html
     assert not REMOTE_SCRIPT.search(html)
+
+
+def test_notebook_06_reduced(tmp_path, tiny_muscle_results):
+    """Chapter 6 on a tiny result (subject 1, 8 steps): figures, tables and the
+    interactive step (static rendering) execute; the full run is marked slow."""
+    r = tiny_muscle_results
+    nb = run_notebook(NOTEBOOKS / "06_muscle_forces.ipynb", tmp_path / "06.ipynb",
+                      tmp_path / "06.html", cwd=ROOT,
+                      parameters={"results_dir": str(r["nc"].parent),
+                                  "tables_csv": str(r["tables"]),
+                                  "params_path": str(r["params_path"]), "explore_step": 3})
+    text, images = _outputs(nb)
+    assert images == 3                     # subject 1's panels, S1 loads, the re-solved step
+    assert "Ipopt: Solve_Succeeded" in text and "EOM residual" in text
+    assert "interactive controls" in text
+    saved = (tmp_path / "06.ipynb").read_text(encoding="utf-8")
+    assert "widget-view+json" not in saved  # random widget ids are not kept
+    html = (tmp_path / "06.html").read_text(encoding="utf-8")
+    assert "SYNTHETIC" in html and not REMOTE_SCRIPT.search(html)
+
+
+_NB06_INPUTS = ("results/muscles/sub1.nc", "results/model/tables_6.csv")
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not all((ROOT / p).exists() for p in _NB06_INPUTS),
+                    reason="notebook 06 needs the muscle-force outputs (dvc repro)")
+def test_notebook_06(tmp_path):
+    nb = run_notebook(NOTEBOOKS / "06_muscle_forces.ipynb", tmp_path / "06.ipynb",
+                      tmp_path / "06.html", cwd=ROOT)
+    text, images = _outputs(nb)
+    assert images >= 3
+    assert "Ipopt: Solve_Succeeded" in text

@@ -48,6 +48,8 @@ _NB_VOLATILE = ("start_time", "end_time", "duration", "environment_variables", "
 _CELL_VOLATILE = ("start_time", "end_time", "duration")
 #: Id of the cell papermill injects (it would otherwise get a random id).
 INJECTED_ID = "injected-parameters"
+#: Output mimetype of an ipywidgets view (its model id is random per run).
+_WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
 # The lab template without the blocks that pull scripts from a CDN.
 _OFFLINE_TEMPLATE_NAME = "trunkdyn_offline.html.j2"
@@ -148,7 +150,9 @@ def strip_volatile(nb, *, input_path: str | None = None, output_path: str | None
     - notebook ``metadata.widgets`` (widget state) and ``metadata.language_info.version``;
     - each cell's ``metadata.papermill`` ``start_time``/``end_time``/``duration`` and
       ``metadata.execution`` (nbclient's timestamps);
-    - the random id of the injected-parameters cell (set to ``injected-parameters``).
+    - the random id of the injected-parameters cell (set to ``injected-parameters``);
+    - the ``application/vnd.jupyter.widget-view+json`` part of outputs (a random model id
+      of a widget whose state is not kept); their ``text/plain`` stays.
 
     ``execution_count``, outputs, tags and everything else are kept, in their order.
     """
@@ -171,6 +175,8 @@ def strip_volatile(nb, *, input_path: str | None = None, output_path: str | None
                 cpm.pop(key, None)
         if INJECTED_ID in cm.get("tags", []):
             cell["id"] = INJECTED_ID
+        for out in cell.get("outputs", []):
+            out.get("data", {}).pop(_WIDGET_VIEW, None)
     return nb
 
 

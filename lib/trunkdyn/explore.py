@@ -1,0 +1,358 @@
+"""Callbacks of the notebooks' interactive widgets (notebooks 03 and 06).
+
+The notebooks only wire ipywidgets sliders to these functions; everything they compute is
+the library's own code, so a figure drawn from a slider is the pipeline's result for
+those values.
+
+- :func:`divergence_view`: Rosenstein divergence curve and λmax of one series for a
+  chosen embedding dimension, delay, fit window and Theiler window (Chapters 2-3).
+- :func:`trial_series`: the preprocessed series of a per-trial result of the pipeline.
+- :func:`resolve_step`: one time step of the muscle-force problem (Chapters 5-6) re-solved
+  with other disc stiffnesses, muscle gains or cost coefficients.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from . import stability as st
+from .errors import InputError, SolverError
+
+__all__ = ["DivergenceView", "divergence_view", "trial_series", "plot_divergence",
+           "StepView", "STEP_OVERRIDES", "resolve_step", "stored_step", "step_power", "plot_step", "show_widgets",
+           "WIDGETS_NOTE"]
+
+
+class DivergenceView(NamedTuple):
+    """What :func:`divergence_view` returns (unpacks as ``t, curve, lam, fit_line``)."""
+
+    time: np.ndarray          # s, k·dt for k = 0..horizon
+    curve: np.ndarray         # ⟨ln d(k)⟩
+    lambda_max: float         # 1/s, slope over the fit window
+    fit_line: tuple           # ((t_start, t_end), (y_start, y_end)) of the fitted line
+
+
+def divergence_view(series, dim: int = st.DIM, delay: int = st.DELAY_SAMPLES,
+                    fit: tuple = st.FIT_S, theiler: int | None = None, *,
+                    dt: float = st.DT_S, horizon: float = st.HORIZON_S) -> DivergenceView:
+    """Divergence curve, λmax and the fitted line of ``series`` for one choice of parameters.
+
+    Parameters
+    ----------
+    series : array (N,)
+        A preprocessed series x(t) (e.g. :func:`trial_series`).
+    dim, delay : int
+        Embedding dimension n and delay Td (samples); defaults Chapter 3's 6 and 30.
+    fit : (float, float)
+        Fit window, s (default 0-1.5 s, Appendix B).
+    theiler : int, optional
+        Theiler window, samples (default the mean period of the series).
+    dt, horizon : float
+        Sampling interval and curve length, s (defaults 1/150 s and 4 s, Appendix B).
+
+    Returns
+    -------
+    DivergenceView
+        Exactly :func:`trunkdyn.stability.max_lyapunov`'s curve and λmax.
+    """
+    r = st.max_lyapunov(series, dt=dt, dim=dim, delay=delay, theiler=theiler,
+                        horizon=horizon, fit=tuple(fit))
+    ft = (float(r.fit[0]), float(r.fit[1]))
+    line = (ft, tuple(float(r.intercept + r.lambda_max * t) for t in ft))
+    return DivergenceView(r.time, r.divergence, float(r.lambda_max), line)
+
+
+def trial_series(path) -> dict:
+    """The series and settings stored by ``trunkdyn trials`` for one trial.
+
+    Returns
+    -------
+    dict
+        ``x`` (rad), ``theiler`` (samples), ``dt`` (s), ``lambda_max`` (1/s, as stored),
+        ``dim``, ``delay``, ``fit`` (s), ``horizon`` (s), ``label``, ``synthetic``.
+    """
+    import xarray as xr
+
+    path = Path(path)
+    try:
+        with xr.open_dataset(path, engine="scipy") as ds:
+            if "x" not in ds:
+                raise InputError("holds no preprocessed series x (not a `trunkdyn trials` "
+                                 "output)", source=str(path))
+            a = ds.attrs
+            syn = bool(int(a.get("synthetic", 0)))
+            return {"x": np.asarray(ds["x"].values, float),
+                    "theiler": int(a["theiler_samples"]), "dt": float(a["dt_s"]),
+                    "lambda_max": float(ds["lambda_max"]),
+                    "dim": int(a["embedding_dim_used"]), "delay": int(a["delay_samples_used"]),
+                    "fit": (float(a["fit_start_s"]), float(a["fit_end_s"])),
+                    "horizon": float(ds["lag_time"].values[-1]),
+                    "label": (f"{a.get('subject', path.parent.name)} "
+                              f"{a.get('condition', path.stem)}"
+                              + (" (SYNTHETIC)" if syn else "")),
+                    "synthetic": syn}
+    except FileNotFoundError:
+        raise InputError("no such trial result", source=str(path)) from None
+
+
+def plot_divergence(ax, view: DivergenceView, *, title: str = "", reference=None) -> None:
+    """Draw a :class:`DivergenceView` on a matplotlib axis (curve, fit window, line).
+
+    ``reference`` (another view, e.g. the defaults) is drawn in grey underneath.
+    """
+    if reference is not None:
+        ax.plot(reference.time, reference.curve, color="0.7", lw=1,
+                label=f"defaults: λmax = {reference.lambda_max:.3f} /s")
+    ax.plot(view.time, view.curve, color="C0", label="⟨ln d(t)⟩")
+    ax.axvspan(*view.fit_line[0], color="tab:green", alpha=0.12, label="fit window")
+    ax.plot(*view.fit_line, color="tab:red", lw=2,
+            label=f"fit: λmax = {view.lambda_max:.3f} /s")
+    ax.set(xlabel="time (s)", ylabel="mean log divergence", title=title)
+    ax.legend(fontsize=8, loc="lower right")
+
+
+# --------------------------------------------------------------------------- muscle forces
+
+#: Parameters :func:`resolve_step` can change: name → (params section, key, unit).
+STEP_OVERRIDES = {
+    "k_axial_N_m": ("model", "k_axial_N_m", "N/m"),
+    "k_shear_N_m": ("model", "k_shear_N_m", "N/m"),
+    "k_rot_N_m_rad": ("model", "k_rot_N_m_rad", "N·m/rad"),
+    "stiffness_gain": ("model", "stiffness_gain", "1 (eq. 5.10 q)"),
+    "damping_gain_s": ("model", "damping_gain_s", "s (eq. 5.10 c)"),
+    "cost_sin_coefficient": ("muscle_forces", "cost_sin_coefficient", "W/kg (eq. 5.18)"),
+    "cost_cos_coefficient": ("muscle_forces", "cost_cos_coefficient", "W/kg (eq. 5.18)"),
+}
+
+
+class StepView(NamedTuple):
+    """What :func:`resolve_step` returns."""
+
+    subject: int
+    step: int
+    time_s: float
+    status: str                 # Ipopt's status of the step (or why it was not solved)
+    solved: bool
+    group_activation: dict      # group → f_max-weighted mean activation (0-1)
+    s1_compression_N: float
+    s1_shear_N: float
+    power_W: float              # metabolic power of the step (eq. 5.18)
+    max_eom_residual: float     # largest EOM residual of the step, recomputed with NumPy
+    parameters: dict            # the values of STEP_OVERRIDES used
+
+
+_STATE = ("y_mm", "vy_mm_s", "ay_mm_s2", "z_mm", "vz_mm_s", "az_mm_s2")
+#: Variables of a muscle-forces Dataset holding each state of :data:`_STATE` (SI).
+_STORED = {"y_mm": "y_m", "vy_mm_s": "y_dot_m_s", "ay_mm_s2": "y_ddot_m_s2",
+           "z_mm": "z_m", "vz_mm_s": "z_dot_m_s", "az_mm_s2": "z_ddot_m_s2"}
+
+
+def _load_stored(stored):
+    import xarray as xr
+
+    if stored is None or isinstance(stored, xr.Dataset):
+        return stored
+    try:
+        return xr.load_dataset(stored, engine="scipy")
+    except FileNotFoundError:
+        raise InputError("no such muscle-forces result", source=str(stored)) from None
+
+
+def _solve_after(problem, kin, step: int, stored):
+    """Step ``step`` alone, its previous state taken from the stored solution."""
+    from .optimize import schemes as sc
+
+    pos = problem.pos
+    nlp = problem.nlp
+    p = np.zeros(len(nlp.params))
+    for name in ("theta", "theta_dot", "theta_ddot"):
+        p[pos[name]] = np.asarray(kin[name].values[step], float)
+    prev = stored.isel(time=step - 1)
+    for name in _STATE:
+        p[pos[f"prev_{name}"]] = 1e3 * np.asarray(prev[_STORED[name]].values, float)
+    one = kin.isel(time=[step])
+    x0 = sc.initial_guess(problem, one)[0]
+    res = nlp.solve(x0, p=p, write_back=False)
+    sol = sc.CycleSolution("per-step", res.x[None, :], [res.status],
+                           np.array([res.iterations]), np.array([np.nan]), res.objective)
+    return res.success, res.status, sol, one
+
+
+def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
+                 stored=None, angles=None, **overrides) -> StepView:
+    """Re-solve time step ``step`` of a subject's cycle with changed model parameters.
+
+    With ``stored`` (a ``trunkdyn muscle-forces`` result: Dataset or netCDF path), step
+    ``step`` is solved on its own, one NLP of the per-step scheme
+    (:func:`trunkdyn.optimize.schemes.step_problem`), linked by Newmark's rule to the
+    stored state of step ``step − 1``; step 0 is solved alone as the cycle's first step.
+    Without it, the whole cycle is solved by the per-step scheme
+    (:func:`trunkdyn.optimize.schemes.solve_per_step`) and step ``step`` reported: with
+    no overrides this is the step of ``trunkdyn muscle-forces --scheme per-step``.
+
+    Parameters
+    ----------
+    subject : int
+        Model subject 1-5 (Table 6.1).
+    step : int
+        Time step, 0 .. ``muscle_forces.n_steps`` − 1.
+    params : dict, optional
+        Study parameters (default: the library defaults = ``params.yaml``); its
+        ``muscle_forces.n_steps`` must be the stored result's number of steps.
+    stored : xarray.Dataset or path-like, optional
+        The subject's stored cycle, whose step ``step − 1`` starts the step. The
+        per-step NLP is not convex: solved alone from a cold start, a step can reach a
+        different (often lower-power) optimum than the warm-started sequence.
+    angles : path-like, optional
+        Angle file (default: the subject's SYNTHETIC cycle).
+    **overrides
+        Any of :data:`STEP_OVERRIDES` (disc stiffnesses, the Hill gains q and c, the cost
+        coefficients of eq. 5.18), in the units of ``params.yaml``.
+
+    Returns
+    -------
+    StepView
+        Activations per muscle group, S1 compression and shear, Ipopt's status. A step
+        Ipopt cannot solve is returned with ``solved=False``, its reason in ``status`` and
+        NaN loads (so a slider can move on).
+    """
+    from .optimize import schemes as sc
+    from .params import load_params, model_options
+    from .pipeline_model import kinematics, setup_for
+
+    params = copy.deepcopy(load_params() if params is None else params)
+    unknown = sorted(set(overrides) - set(STEP_OVERRIDES))
+    if unknown:
+        raise InputError(f"unknown parameter(s) {', '.join(unknown)}; resolve_step changes "
+                         f"{', '.join(STEP_OVERRIDES)}")
+    for name, value in overrides.items():
+        section, key, _ = STEP_OVERRIDES[name]
+        if value is not None:
+            params[section][key] = float(value)
+    opt = model_options(params)                       # checks every value
+    kin = kinematics(subject, params, angles)
+    n = kin.sizes["time"]
+    if isinstance(step, bool) or int(step) != step or not 0 <= step < n:
+        raise InputError(f"step must be a whole number in 0..{n - 1}, got {step!r}")
+    step = int(step)
+    stored = _load_stored(stored)
+    if stored is not None:
+        if int(stored.attrs.get("subject", subject)) != subject:
+            raise InputError(f"the stored result is of subject {stored.attrs['subject']}, "
+                             f"not {subject}")
+        if stored.sizes["time"] != n or not np.allclose(stored["time"].values,
+                                                        kin["time"].values):
+            raise InputError(f"the stored result has {stored.sizes['time']} steps; "
+                             f"muscle_forces.n_steps gives {n} (use the params it was "
+                             "solved with)")
+    used = {name: params[s][k] for name, (s, k, _) in STEP_OVERRIDES.items()}
+    setup = setup_for(subject, params, kin)
+    problem = sc.step_problem(setup, bounds=opt["bounds"], cost=opt["cost"],
+                              dt=float(kin.attrs["step_s"]), options=opt["ipopt"])
+    t_s = float(kin["time"].values[step])
+    nan = float("nan")
+    failed = StepView(subject, step, t_s, "", False, {}, nan, nan, nan, nan, used)
+    if stored is not None and step > 0:
+        ok, status, sol, part = _solve_after(problem, kin, step, stored)
+        if not ok:
+            return failed._replace(status=f"Ipopt says {status}")
+        row = 0
+    else:
+        part = kin.isel(time=[0]) if stored is not None else kin
+        row = 0 if stored is not None else step
+        try:
+            sol = sc.solve_per_step(problem, part)
+        except SolverError as exc:
+            return failed._replace(status=str(exc))
+    ds = sc.to_dataset(problem, sol, part, synthetic=bool(kin.attrs.get("synthetic", 0)))
+    last = ds.isel(time=row)
+    groups = {str(g): float(last["group_activation"].sel(group=g))
+              for g in ds["group"].values}
+    return StepView(subject, step, t_s, str(sol.status[row]), True, groups,
+                    float(last["s1_compression_N"]), float(last["s1_shear_N"]),
+                    step_power(last["activation"].values, setup.mass_kg, opt["cost"]),
+                    float(np.abs(last["eom_residual"].values).max()), used)
+
+
+def stored_step(stored, step: int, cost=None) -> StepView:
+    """Step ``step`` of a stored ``trunkdyn muscle-forces`` result as a :class:`StepView`
+    (no solve; ``cost`` defaults to eq. 5.18's coefficients)."""
+    from .optimize.formulation import COST
+
+    ds = _load_stored(stored)
+    n = ds.sizes["time"]
+    if isinstance(step, bool) or int(step) != step or not 0 <= step < n:
+        raise InputError(f"step must be a whole number in 0..{n - 1}, got {step!r}")
+    s = ds.isel(time=int(step))
+    groups = {str(g): float(s["group_activation"].sel(group=g)) for g in ds["group"].values}
+    return StepView(int(ds.attrs["subject"]), int(step), float(s["time"]),
+                    f"stored ({ds.attrs.get('scheme', '')} scheme)", True, groups,
+                    float(s["s1_compression_N"]), float(s["s1_shear_N"]),
+                    step_power(s["activation"].values, ds["muscle_mass_kg"].values,
+                               COST if cost is None else cost),
+                    float(np.abs(s["eom_residual"].values).max()), {})
+
+
+def step_power(alpha, mass_kg, cost) -> float:
+    """Metabolic power of one step, W (eq. 5.18; Anderson & Pandy 1999):
+    Σ m_k [a sin(α_k π/2) + b (1 − cos(α_k π/2))], a, b of ``cost`` (W/kg)."""
+    alpha = np.asarray(alpha, float)
+    return float(np.sum(np.asarray(mass_kg) * (
+        cost.sin_coefficient * np.sin(alpha * np.pi / 2)
+        + cost.cos_coefficient * (1 - np.cos(alpha * np.pi / 2)))))
+
+
+def plot_step(axes, view: StepView, *, reference: StepView | None = None,
+              reference_label: str = "reference") -> None:
+    """Bar charts of a :class:`StepView`: activation per group, and S1 loads.
+
+    ``axes`` is a pair of matplotlib axes; ``reference`` (e.g. the stored step) is drawn
+    as grey bars beside the view's, labelled ``reference_label``.
+    """
+    ax_a, ax_l = axes
+    groups = list((reference or view).group_activation) or list(view.group_activation)
+    xs = np.arange(len(groups))
+    w = 0.4 if reference is not None else 0.8
+    if reference is not None and reference.solved:
+        ax_a.bar(xs - w / 2, [100 * reference.group_activation[g] for g in groups], w,
+                 color="0.7", label=reference_label)
+    if view.solved:
+        ax_a.bar(xs + (w / 2 if reference is not None else 0),
+                 [100 * view.group_activation.get(g, np.nan) for g in groups], w,
+                 color="C0", label="this setting")
+    ax_a.set_xticks(xs, groups, rotation=45)
+    ax_a.set_ylim(0, 105 if ax_a.get_ylim()[1] > 50 else max(5.0, 1.1 * ax_a.get_ylim()[1]))
+    ax_a.set(ylabel="activation (%)",
+             title=f"subject {view.subject}, step {view.step} (t = {view.time_s:.3f} s): "
+                   f"{view.status if view.solved else 'not solved'}")
+    ax_a.legend(fontsize=8)
+    names = ["compression", "shear"]
+    vals = [view.s1_compression_N, view.s1_shear_N]
+    xl = np.arange(2)
+    if reference is not None and reference.solved:
+        ax_l.bar(xl - w / 2, [reference.s1_compression_N, reference.s1_shear_N], w,
+                 color="0.7", label=reference_label)
+    ax_l.bar(xl + (w / 2 if reference is not None else 0), vals, w, color="C1",
+             label="this setting")
+    ax_l.set_xticks(xl, names)
+    ax_l.set(ylabel="load at S1 (N)", title="S1 loads")
+    ax_l.legend(fontsize=8)
+
+
+#: What an executed notebook (papermill, HTML) shows in place of the widgets.
+WIDGETS_NOTE = ("[interactive controls: run this notebook in JupyterLab to use them; the "
+                "figure above is the static rendering at the default values]")
+
+
+def show_widgets(widget, note: str = WIDGETS_NOTE) -> None:
+    """Display an ipywidgets widget with ``note`` as its plain-text form (shown where no
+    widget frontend runs, e.g. in the executed notebook and its HTML)."""
+    from IPython.display import display
+
+    data = dict(widget._repr_mimebundle_())
+    data["text/plain"] = note
+    display(data, raw=True)

@@ -1,0 +1,465 @@
+"""Sensitivity of λmax and of the fatigue effect to n, Td and the fit window (Chapter 3).
+
+Chapter 3 computed λmax of every trial with one embedding dimension and one delay, n = 6
+and Td = 200 ms, although "small variations in embedding dimension, n, and time delay,
+T_d, were observed in each trial"; its Discussion (limitations paragraph) proposes that
+"treating these parameters as trial-dependent co-factors may provide further information
+content when assessing dynamic stability using λMax". This module asks the simpler
+question that comes first: does the fatigue effect on λmax survive other choices of n, Td
+and of the least-squares fit window of the divergence curve (Appendix B: 0-1.5 s)?
+
+For every trial the preprocessed series x(t) stored by the pipeline (``results/trials/
+<subject>/<trial>.nc``, variable ``x``, with the trial's Theiler window in its attributes)
+is re-analysed:
+
+- **one at a time** around the defaults (``stability`` section of ``params.yaml``): each
+  n of ``sensitivity.dims`` at the default Td and fit window, each Td of
+  ``sensitivity.delays_samples``, each fit window start of ``sensitivity.fit_start_ms``
+  (ending at the default end) and each end of ``sensitivity.fit_end_ms`` (starting at the
+  default start);
+- optionally (``sensitivity.grid``) every n × Td combination at the default fit window.
+
+Each distinct (n, Td) is embedded and its divergence curve computed once
+(:func:`trunkdyn.stability.max_lyapunov`, the function the pipeline runs); the fit windows
+are slopes of that curve. For every setting the repeated-measures ANOVA of
+:func:`trunkdyn.stats.rm_anova` (fatigue × task × pelvis, replicates averaged) is computed;
+the fatigue effect *survives* a setting when its p < α (0.05, Chapter 3) and λmax is
+larger after fatigue than before (the published direction).
+
+The default setting reproduces the λmax stored per trial exactly (same series, same
+Theiler window, same computation); the output records whether it does.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from . import __version__
+from . import stability as st
+from .errors import InputError
+from .parallel import map_items
+from .stats import ALPHA, FACTORS, LEVELS, rm_anova
+
+__all__ = ["Setting", "DEFAULT_DIMS", "DEFAULT_DELAYS_SAMPLES", "DEFAULT_FIT_START_MS",
+           "DEFAULT_FIT_END_MS", "check_grid", "settings", "fit_slope", "read_trials",
+           "trial_lambdas", "sensitivity", "summarize", "FAMILIES", "one_at_a_time",
+           "fatigue_table", "grid_table", "sensitivity_stage"]
+
+#: Embedding dimensions examined, one at a time around n = 6: Chapter 3's trials had FNN
+#: dimensions "ranged from 3 to 7"; 8 is one beyond.
+DEFAULT_DIMS = (3, 4, 5, 6, 7, 8)
+#: Delays examined, samples at 1/150 s (67-667 ms) around Td = 30 (200 ms, Chapter 3); 100
+#: is near the AMI first minimum of the SYNTHETIC trials (88-116 samples).
+DEFAULT_DELAYS_SAMPLES = (10, 20, 30, 40, 60, 100)
+#: Starts of the fit window, ms, with the default end (Appendix B fits 0-1.5 s).
+DEFAULT_FIT_START_MS = (0, 250, 500)
+#: Ends of the fit window, ms, with the default start (within the 4-s horizon).
+DEFAULT_FIT_END_MS = (500, 1000, 1500, 2000, 3000)
+
+_DIMS = ("subject", "fatigue", "task", "pelvis", "replicate")
+
+
+@dataclass(frozen=True, order=True)
+class Setting:
+    """One choice of embedding dimension, delay (samples) and fit window (s)."""
+
+    dim: int
+    delay: int
+    fit_start_s: float
+    fit_end_s: float
+
+    @property
+    def label(self) -> str:
+        return (f"n={self.dim} Td={self.delay} fit={self.fit_start_s:g}-"
+                f"{self.fit_end_s:g} s")
+
+
+def check_grid(section: dict, stability: dict) -> dict:
+    """Check the ``sensitivity`` section against the ``stability`` section.
+
+    Returns the section with the fit windows in seconds (``fit_start_s``, ``fit_end_s``).
+
+    Raises
+    ------
+    InputError
+        Naming the key: an embedding dimension below 2, a delay below 1 sample, a fit
+        window start below 0 or not before the default end, a fit window end not after
+        the default start or beyond ``stability.horizon_s``, an empty list.
+    """
+    horizon = float(stability["horizon_s"])
+    f0, f1 = (float(v) for v in stability["fit_s"])
+    for key in ("dims", "delays_samples", "fit_start_ms", "fit_end_ms"):
+        values = section.get(key)
+        if not isinstance(values, (list, tuple)) or not values:
+            raise InputError(f"parameter 'sensitivity.{key}' must be a non-empty list")
+        if any(isinstance(v, bool) or int(v) != v for v in values):
+            raise InputError(f"parameter 'sensitivity.{key}' must hold whole numbers, "
+                             f"got {list(values)}")
+    for n in section["dims"]:
+        if n < 2:
+            raise InputError(f"parameter 'sensitivity.dims': embedding dimension {n} is "
+                             "below 2 (a delay embedding needs at least two coordinates)")
+    for td in section["delays_samples"]:
+        if td < 1:
+            raise InputError(f"parameter 'sensitivity.delays_samples': delay {td} samples "
+                             "is below 1")
+    for ms in section["fit_start_ms"]:
+        if not 0 <= ms / 1000 < f1:
+            raise InputError(f"parameter 'sensitivity.fit_start_ms': {ms} ms is outside "
+                             f"[0, {f1:g} s) (the fit window must start at or after 0 and "
+                             f"before the default end stability.fit_s[1])")
+    for ms in section["fit_end_ms"]:
+        if not f0 < ms / 1000 <= horizon + 1e-9:
+            raise InputError(f"parameter 'sensitivity.fit_end_ms': {ms} ms is outside "
+                             f"({f0:g} s, {horizon:g} s] (after the default start "
+                             f"stability.fit_s[0], within the horizon stability.horizon_s)")
+    if not isinstance(section.get("grid", False), bool):
+        raise InputError("parameter 'sensitivity.grid' must be true or false")
+    out = dict(section)
+    out["fit_start_s"] = [ms / 1000 for ms in section["fit_start_ms"]]
+    out["fit_end_s"] = [ms / 1000 for ms in section["fit_end_ms"]]
+    return out
+
+
+def settings(section: dict, stability: dict) -> list[Setting]:
+    """The settings to examine, the default first, each once (order of the lists)."""
+    g = check_grid(section, stability)
+    n0, td0 = int(stability["dim"]), int(stability["delay_samples"])
+    f0, f1 = (float(v) for v in stability["fit_s"])
+    out = [Setting(n0, td0, f0, f1)]
+    out += [Setting(int(n), td0, f0, f1) for n in g["dims"]]
+    out += [Setting(n0, int(td), f0, f1) for td in g["delays_samples"]]
+    out += [Setting(n0, td0, s, f1) for s in g["fit_start_s"]]
+    out += [Setting(n0, td0, f0, e) for e in g["fit_end_s"]]
+    if g.get("grid", False):
+        out += [Setting(int(n), int(td), f0, f1) for n in g["dims"]
+                for td in g["delays_samples"]]
+    seen, unique = set(), []
+    for s in out:
+        if s not in seen:
+            seen.add(s)
+            unique.append(s)
+    return unique
+
+
+def fit_slope(time: np.ndarray, curve: np.ndarray, fit: tuple, dt: float) -> float:
+    """Least-squares slope of a divergence curve over ``fit`` (s), as in ``max_lyapunov``.
+
+    The window holds samples ``ceil(fit[0]/dt) .. floor(fit[1]/dt)``; non-finite points
+    (steps where every pair coincides) are left out. Gives the same number as
+    :func:`trunkdyn.stability.max_lyapunov` for the same curve and window.
+    """
+    k0 = int(np.ceil(fit[0] / dt - 1e-9))
+    k1 = int(np.floor(fit[1] / dt + 1e-9))
+    if k1 >= curve.size:
+        raise InputError(f"fit window {fit} s runs past the divergence curve of "
+                         f"{(curve.size - 1) * dt:g} s")
+    sel = slice(k0, k1 + 1)
+    ok = np.isfinite(curve[sel])
+    if ok.sum() < 2:
+        raise InputError(f"divergence curve is not finite over the fit window {fit} s")
+    slope, _ = np.polyfit(time[sel][ok], curve[sel][ok], 1)
+    return float(slope)
+
+
+def trial_lambdas(x: np.ndarray, setting_list, *, theiler: int, dt: float,
+                  horizon: float) -> np.ndarray:
+    """λmax (1/s) of one series for every setting; each (n, Td) is embedded once."""
+    out = np.empty(len(setting_list))
+    groups: dict = {}
+    for k, s in enumerate(setting_list):
+        groups.setdefault((s.dim, s.delay), []).append(k)
+    for (dim, delay), idx in groups.items():
+        first = setting_list[idx[0]]
+        res = st.max_lyapunov(x, dt=dt, dim=dim, delay=delay, theiler=theiler,
+                              horizon=horizon, fit=(first.fit_start_s, first.fit_end_s),
+                              cycle_period=1.0)
+        for k in idx:
+            s = setting_list[k]
+            out[k] = fit_slope(res.time, res.divergence, (s.fit_start_s, s.fit_end_s), dt)
+    return out
+
+
+def read_trials(trial_dir, *, subjects=None, conditions=None) -> list[dict]:
+    """The stored series of every trial: ``<trial_dir>/<subject>/<condition>_r<k>.nc``.
+
+    With ``subjects`` and ``conditions`` (``params.yaml``'s ``cohort``) exactly those
+    trials are read and a missing one is an error; otherwise every ``*/*.nc``.
+    """
+    from .pipeline import parse_trial_name
+
+    root = Path(trial_dir)
+    if subjects is None or conditions is None:
+        files = sorted(root.glob("*/*.nc"))
+    else:
+        files = []
+        for subj in subjects:
+            for cond in conditions:
+                found = sorted((root / subj).glob(f"{cond}_r*.nc"))
+                if not found:
+                    raise InputError(f"no results for {subj} {cond} ({cond}_r*.nc)",
+                                     source=str(root / subj))
+                files += found
+    if not files:
+        raise InputError("no per-trial results (<subject>/<trial>.nc)", source=str(trial_dir))
+    trials = []
+    for f in files:
+        with xr.open_dataset(f, engine="scipy") as ds:
+            if "x" not in ds or "theiler_samples" not in ds.attrs:
+                raise InputError("holds no preprocessed series x and Theiler window "
+                                 "(not a `trunkdyn trials` output)", source=str(f))
+            trials.append({
+                "path": str(f), "subject": str(ds.attrs.get("subject", f.parent.name)),
+                **parse_trial_name(ds.attrs.get("condition", f.stem)),
+                "x": np.asarray(ds["x"].values, float),
+                "theiler": int(ds.attrs["theiler_samples"]),
+                "dt": float(ds.attrs["dt_s"]),
+                "stored_lambda_max": float(ds["lambda_max"]) if "lambda_max" in ds else np.nan,
+                "synthetic": int(ds.attrs.get("synthetic", 0)),
+            })
+    return trials
+
+
+def _one_trial(args):
+    x, setting_list, theiler, dt, horizon, path = args
+    try:
+        return trial_lambdas(x, setting_list, theiler=theiler, dt=dt, horizon=horizon)
+    except InputError as exc:
+        raise InputError(exc.problem, source=path) from None
+
+
+def sensitivity(trials: list[dict], section: dict, stability: dict, *,
+                workers: int = 1, scheduler_address: str | None = None,
+                progress: bool = False) -> xr.Dataset:
+    """λmax of every trial under every setting, and the ANOVA of each setting.
+
+    Parameters
+    ----------
+    trials : list of dict
+        From :func:`read_trials`.
+    section : dict
+        The ``sensitivity`` section of the parameters (grids).
+    stability : dict
+        The ``stability`` section: default n, Td, fit window and the horizon.
+    workers, scheduler_address, progress
+        Where the trials are computed (:func:`trunkdyn.parallel.map_items`); results do
+        not depend on it.
+
+    Returns
+    -------
+    xarray.Dataset
+        ``lambda_max`` (setting, subject, fatigue, task, pelvis, replicate), 1/s;
+        ``F``, ``p`` (setting, effect) of the repeated-measures ANOVA; ``mean_lambda_max``
+        (setting, fatigue); ``fatigue_survives`` (setting: 1 if p < α and λmax after >
+        before); ``stored_lambda_max`` (the pipeline's per-trial values). Coordinates of
+        ``setting``: ``dim``, ``delay_samples``, ``fit_start_s``, ``fit_end_s``,
+        ``label``, ``is_default``.
+    """
+    setting_list = settings(section, stability)
+    if not trials:
+        raise InputError("no trials to analyse")
+    dts = {t["dt"] for t in trials}
+    if len(dts) != 1:
+        raise InputError(f"trials were resampled with different dt_s ({sorted(dts)})")
+    dt = dts.pop()
+    horizon = float(stability["horizon_s"])
+    jobs = [(t["x"], setting_list, t["theiler"], dt, horizon, t["path"]) for t in trials]
+    lams = map_items(_one_trial, jobs, scheduler_address=scheduler_address, workers=workers,
+                     progress=progress, label="sensitivity")
+    lam = np.array(lams)                                            # (trial, setting)
+
+    keys = pd.DataFrame([{k: t[k] for k in _DIMS} for t in trials])
+    if keys.duplicated().any():
+        raise InputError("two result files describe the same trial: "
+                         f"{keys[keys.duplicated()].iloc[0].to_dict()}")
+    table = keys.copy()
+    for k in range(len(setting_list)):
+        table[f"s{k}"] = lam[:, k]
+    table["stored_lambda_max"] = [t["stored_lambda_max"] for t in trials]
+    table["theiler_samples"] = [t["theiler"] for t in trials]
+    wide = table.set_index(list(_DIMS)).to_xarray()
+    wide = wide.reindex(fatigue=list(LEVELS["fatigue"]), task=list(LEVELS["task"]),
+                        pelvis=list(LEVELS["pelvis"]))
+    lam_da = xr.concat([wide[f"s{k}"] for k in range(len(setting_list))], dim="setting")
+
+    effects, f_vals, p_vals, df_num, df_den, means = None, [], [], None, None, []
+    for k in range(len(setting_list)):
+        df = keys.assign(lambda_max=lam[:, k])
+        tab = rm_anova(df, "lambda_max")
+        if effects is None:
+            effects = list(tab.index)
+            df_num, df_den = tab["df_num"].to_numpy(float), tab["df_den"].to_numpy(float)
+        f_vals.append(tab.loc[effects, "F"].to_numpy(float))
+        p_vals.append(tab.loc[effects, "p"].to_numpy(float))
+        cells = df.groupby(["subject", "fatigue"])["lambda_max"].mean().unstack("fatigue")
+        means.append([float(cells[level].mean()) for level in LEVELS["fatigue"]])
+    f_vals, p_vals, means = np.array(f_vals), np.array(p_vals), np.array(means)
+    i_fat = effects.index("fatigue")
+    survives = (p_vals[:, i_fat] < ALPHA) & (means[:, 1] > means[:, 0])
+
+    synthetic = int(any(t["synthetic"] for t in trials))
+    default = setting_list[0]
+    ds = xr.Dataset(
+        {
+            "lambda_max": (("setting",) + _DIMS, lam_da.transpose("setting", *_DIMS).values,
+                           {"units": "1/s", "long_name": "λmax (Rosenstein) per setting"}),
+            "stored_lambda_max": (_DIMS, wide["stored_lambda_max"].transpose(*_DIMS).values,
+                                  {"units": "1/s",
+                                   "long_name": "λmax stored by the pipeline per trial"}),
+            "theiler_samples": (_DIMS, wide["theiler_samples"].transpose(*_DIMS).values,
+                                {"units": "samples"}),
+            "F": (("setting", "effect"), f_vals,
+                  {"long_name": "repeated-measures ANOVA F of λmax"}),
+            "p": (("setting", "effect"), p_vals, {"long_name": "ANOVA p value"}),
+            "df_num": (("effect",), df_num),
+            "df_den": (("effect",), df_den),
+            "mean_lambda_max": (("setting", "fatigue"), means,
+                                {"units": "1/s", "long_name": "mean over subjects of the "
+                                 "subject means"}),
+            "fatigue_survives": (("setting",), survives.astype(np.int8),
+                                 {"long_name": f"fatigue effect p < {ALPHA} with λmax "
+                                  "after > before"}),
+        },
+        coords={
+            "setting": np.arange(len(setting_list)),
+            "dim": ("setting", np.array([s.dim for s in setting_list], np.int32)),
+            "delay_samples": ("setting", np.array([s.delay for s in setting_list], np.int32)),
+            "fit_start_s": ("setting", np.array([s.fit_start_s for s in setting_list])),
+            "fit_end_s": ("setting", np.array([s.fit_end_s for s in setting_list])),
+            "label": ("setting", np.array([s.label for s in setting_list], dtype=object)),
+            "is_default": ("setting", np.array([s == default for s in setting_list], np.int8)),
+            "effect": np.array(effects, dtype=object),
+            "subject": wide["subject"].values,
+            "fatigue": list(LEVELS["fatigue"]),
+            "task": list(LEVELS["task"]),
+            "pelvis": list(LEVELS["pelvis"]),
+            "replicate": wide["replicate"].values,
+        },
+    )
+    ds["delay_samples"].attrs["units"] = "samples"
+    ds["fit_start_s"].attrs["units"] = ds["fit_end_s"].attrs["units"] = "s"
+    stored = ds["stored_lambda_max"].values
+    computed = ds["lambda_max"].sel(setting=0).values
+    both = np.isfinite(stored) | np.isfinite(computed)
+    ds.attrs.update({
+        "description": "λmax of every trial for each embedding dimension, delay and fit "
+                       "window, and the repeated-measures ANOVA of each setting",
+        "synthetic": synthetic, "trials": len(trials), "alpha": ALPHA,
+        "dt_s": dt, "horizon_s": horizon,
+        "default_setting": default.label,
+        "default_matches_pipeline": int(bool(np.array_equal(stored[both], computed[both]))),
+        "factors": ",".join(FACTORS),
+        "source": "Chapter 3, Discussion (limitations): n and Td fixed for every trial; "
+                  "trunkdyn.sensitivity",
+        "trunkdyn_version": __version__,
+    })
+    if synthetic:
+        ds.attrs["note"] = "SYNTHETIC DATA: sensitivity of the trunkdyn.synth cohort"
+    return ds
+
+
+def summarize(ds: xr.Dataset) -> dict:
+    """JSON-ready summary: per setting n, Td, fit window, fatigue F, p, means, survives."""
+    i_fat = list(ds["effect"].values).index("fatigue")
+    rows = []
+    for k in ds["setting"].values:
+        s = ds.sel(setting=k)
+        before, after = (float(s["mean_lambda_max"].sel(fatigue=f)) for f in LEVELS["fatigue"])
+        rows.append({
+            "setting": int(k), "label": str(s["label"].values),
+            "dim": int(s["dim"]), "delay_samples": int(s["delay_samples"]),
+            "fit_s": [float(s["fit_start_s"]), float(s["fit_end_s"])],
+            "default": bool(s["is_default"]),
+            "fatigue_F": float(s["F"].values[i_fat]), "fatigue_p": float(s["p"].values[i_fat]),
+            "df": [int(ds["df_num"].values[i_fat]), int(ds["df_den"].values[i_fat])],
+            "mean_before": before, "mean_after": after,
+            "direction": "after > before" if after > before else "after <= before",
+            "survives": bool(s["fatigue_survives"]),
+        })
+    lost = [r["label"] for r in rows if not r["survives"]]
+    return {
+        "synthetic": bool(ds.attrs["synthetic"]),
+        "trials": int(ds.attrs["trials"]), "alpha": float(ds.attrs["alpha"]),
+        "default_setting": ds.attrs["default_setting"],
+        "default_matches_pipeline": bool(ds.attrs["default_matches_pipeline"]),
+        "settings": len(rows),
+        "fatigue_survives": sum(r["survives"] for r in rows),
+        "survives_every_setting": not lost,
+        "settings_where_lost": lost,
+        "per_setting": rows,
+        **({"note": ds.attrs["note"]} if "note" in ds.attrs else {}),
+    }
+
+
+#: The one-at-a-time families: varied coordinate and the coordinates held at the default.
+FAMILIES = {"dim": ("delay_samples", "fit_start_s", "fit_end_s"),
+            "delay_samples": ("dim", "fit_start_s", "fit_end_s"),
+            "fit_start_s": ("dim", "delay_samples", "fit_end_s"),
+            "fit_end_s": ("dim", "delay_samples", "fit_start_s")}
+
+
+def one_at_a_time(ds: xr.Dataset, varied: str) -> xr.Dataset:
+    """The settings that vary ``varied`` (a key of :data:`FAMILIES`) with the other
+    parameters at their defaults, sorted by ``varied``."""
+    if varied not in FAMILIES:
+        raise InputError(f"unknown parameter {varied!r}; choose one of {', '.join(FAMILIES)}")
+    d = ds.sel(setting=int(ds["setting"].values[ds["is_default"].values == 1][0]))
+    keep = np.ones(ds.sizes["setting"], bool)
+    for c in FAMILIES[varied]:
+        keep &= np.isclose(ds[c].values, float(d[c]))
+    sub = ds.isel(setting=np.flatnonzero(keep))
+    return sub.isel(setting=np.argsort(sub[varied].values, kind="stable"))
+
+
+def fatigue_table(ds: xr.Dataset) -> pd.DataFrame:
+    """One row per setting: n, Td, fit window, fatigue F and p, means, survives."""
+    rows = summarize(ds)["per_setting"]
+    df = pd.DataFrame([{"n": r["dim"], "Td (samples)": r["delay_samples"],
+                        "fit (s)": f"{r['fit_s'][0]:g}-{r['fit_s'][1]:g}",
+                        "F": r["fatigue_F"], "df": f"({r['df'][0]}, {r['df'][1]})",
+                        "p": r["fatigue_p"], "λmax before (1/s)": r["mean_before"],
+                        "λmax after (1/s)": r["mean_after"], "default": r["default"],
+                        "survives": r["survives"]} for r in rows])
+    return df
+
+
+def grid_table(ds: xr.Dataset, var: str = "F", effect: str = "fatigue") -> pd.DataFrame:
+    """``var`` (``F`` or ``p``) of ``effect`` over the n × Td settings at the default fit
+    window: rows n, columns Td (missing pairs NaN)."""
+    d = ds.sel(setting=int(ds["setting"].values[ds["is_default"].values == 1][0]))
+    keep = (np.isclose(ds["fit_start_s"].values, float(d["fit_start_s"]))
+            & np.isclose(ds["fit_end_s"].values, float(d["fit_end_s"])))
+    sub = ds.isel(setting=np.flatnonzero(keep))
+    df = pd.DataFrame({"n": sub["dim"].values, "Td": sub["delay_samples"].values,
+                       var: sub[var].sel(effect=effect).values})
+    return df.pivot(index="n", columns="Td", values=var)
+
+
+def sensitivity_stage(trial_dir, out_nc, summary_json, params: dict, *,
+                      workers: int = 1) -> dict:
+    """The DVC stage: read the trials of ``cohort``, analyse, write netCDF and JSON."""
+    from .pipeline import write_netcdf
+    from .io.atomic import write_text_atomic
+
+    section, stability = params["sensitivity"], params["stability"]
+    settings(section, stability)                      # bad grid: error before any work
+    cohort = params["cohort"]
+    trials = read_trials(trial_dir, subjects=cohort["subjects"],
+                         conditions=cohort["conditions"])
+    from .parallel import compute_options, show_progress
+
+    ds = sensitivity(trials, section, stability, workers=workers,
+                     scheduler_address=compute_options(params)["scheduler_address"],
+                     progress=show_progress())
+    summ = summarize(ds)
+    text = json.dumps(summ, indent=2) + "\n"
+    write_netcdf(ds, out_nc)
+    if summary_json is not None:
+        write_text_atomic(summary_json, text)
+    return summ
