@@ -1,0 +1,515 @@
+"""trunkdyn.report: the study map (notebook 01) and the Chapter 7 comparisons (notebook 07).
+
+The pipeline's outputs are not in git (results/ is DVC output), so a small set of results
+files with the real schema is built in a temporary directory by the library's own writers
+(``trunkdyn stats``, ``trunkdyn rest-lengths``, ``pipeline_model.tables_6`` and
+``pipeline_model.summary`` on a small muscle-force Dataset) and both notebooks are executed
+against it; against /work/main/results only when that exists.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import xarray as xr
+import yaml
+
+from trunkdyn import report
+from trunkdyn.cli import main as cli_main
+from trunkdyn.errors import InputError
+from trunkdyn.io.atomic import write_text_atomic
+from trunkdyn.notebook import run_notebook
+from trunkdyn.pipeline_model import summary as muscle_summary
+from trunkdyn.pipeline_model import tables_6, write_netcdf
+
+from .conftest import DISSERTATION, ROOT
+
+PUBLISHED = ROOT / "data" / "published"
+DVC_YAML = ROOT / "dvc.yaml"
+PARAMS = ROOT / "params.yaml"
+REMOTE_SCRIPT = re.compile(r"<script[^>]*\bsrc\s*=\s*['\"]?(https?:)?//", re.I)
+FIXTURE_SUBJECTS = [1, 2]
+GROUPS = ["PS", "RA", "ES", "MF", "EO1", "EO2", "IO1", "IO2", "QL"]
+
+
+def _rows(path: Path) -> list[dict]:
+    """A transcribed CSV read with the standard library (independent of pandas/report)."""
+    lines = [ln for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
+    return list(csv.DictReader(lines))
+
+
+# --------------------------------------------------------------------------- fixtures
+
+def _muscle_dataset(subject: int, *, synthetic: bool, n: int = 21) -> xr.Dataset:
+    """A muscle-force result with the schema of ``trunkdyn muscle-forces`` (subset).
+
+    One 2-s cycle: trunk flexion 0 → 70° → 0; compression peaks early in flexion (at 10 %
+    of the cycle), shear at full flexion; deterministic activations.
+    """
+    t = np.linspace(0.0, 2.0, n)
+    phase = t / t[-1]
+    trunk = np.radians(70.0) * 0.5 * (1 - np.cos(2 * np.pi * phase))
+    theta = np.stack([trunk * w for w in (1.0, 0.5, 0.4, 0.3, 0.2, 0.1)], axis=1)
+    compression = 400.0 + 300.0 * np.exp(-((phase - 0.1) / 0.05) ** 2) + 50.0 * subject
+    shear = 100.0 + 150.0 * np.sin(np.pi * phase) ** 2
+    rng = np.random.default_rng(subject)
+    act = rng.uniform(0.0, 0.9, size=(n, len(GROUPS)))
+    ds = xr.Dataset(
+        {"group_activation": (("time", "group"), act),
+         "theta_rad": (("time", "body"), theta),
+         "s1_compression_N": ("time", compression),
+         "s1_shear_N": ("time", shear)},
+        coords={"time": t, "group": GROUPS,
+                "body": ["thorax", "L1", "L2", "L3", "L4", "L5"]})
+    ds.attrs.update({"subject": subject, "scheme": "simultaneous", "synthetic": int(synthetic),
+                     "ipopt_status": "Solve_Succeeded", "max_eom_residual": 1e-11,
+                     "objective_W": 100.0, "solve_time_s": 1.0, "build_time_s": 1.0})
+    return ds
+
+
+def _write_muscles(out: Path, *, synthetic: bool) -> list[Path]:
+    paths = []
+    for k in FIXTURE_SUBJECTS:
+        ds = _muscle_dataset(k, synthetic=synthetic)
+        write_netcdf(ds, out / f"sub{k}.nc")
+        write_text_atomic(out / f"sub{k}.json", json.dumps(muscle_summary(ds), indent=2) + "\n")
+        paths.append(out / f"sub{k}.nc")
+    return paths
+
+
+def _synthetic_trials(path: Path) -> Path:
+    """A SYNTHETIC per-trial table: Appendix C's design, λmax raised after fatigue."""
+    df = pd.read_csv(PUBLISHED / "appendix_c_lambda.csv", comment="#")
+    rng = np.random.default_rng(7)
+    df["lambda_max"] = 0.85 * (1 + 0.1 * (df["fatigue"] == "after")) + rng.normal(0, 0.03, len(df))
+    df["dimension"] = 4 + (rng.uniform(size=len(df)) < 0.1).astype(int)
+    df["synthetic"] = 1
+    df.to_csv(path, index=False)
+    return path
+
+
+@pytest.fixture(scope="module")
+def results(tmp_path_factory) -> dict:
+    """Pipeline outputs for two model subjects, written by trunkdyn's own writers."""
+    root = tmp_path_factory.mktemp("results")
+    stats = root / "stats"
+    assert cli_main(["stats", str(PUBLISHED / "appendix_c_lambda.csv"),
+                     "--out", str(stats / "published.json")]) == 0
+    assert cli_main(["stats", str(_synthetic_trials(root / "synthetic_trials.csv")),
+                     "--out", str(stats / "synthetic.json")]) == 0
+    params = yaml.safe_load(PARAMS.read_text())
+    params["model"]["subjects"] = FIXTURE_SUBJECTS
+    params_path = root / "params.yaml"
+    params_path.write_text(yaml.safe_dump(params, sort_keys=False))
+    for k in FIXTURE_SUBJECTS:
+        assert cli_main(["rest-lengths", "--subject", str(k), "--params", str(params_path),
+                         "--out", str(root / "rest_lengths" / f"sub{k}.json")]) == 0
+    nc = _write_muscles(root / "muscles", synthetic=True)
+    tables_6(nc, root / "model" / "tables_6.csv")
+    return {"root": root, "published_stats": stats / "published.json",
+            "synthetic_stats": stats / "synthetic.json", "rest_dir": root / "rest_lengths",
+            "tables_csv": root / "model" / "tables_6.csv", "muscles_dir": root / "muscles",
+            "params_path": params_path}
+
+
+# --------------------------------------------------------------------------- study map
+
+def _resolve(value, params):
+    if isinstance(value, str):
+        keys = value.strip()[2:-1].split(".")
+        for k in keys:
+            params = params[k]
+        return params
+    return value
+
+
+def test_every_stage_has_a_chapter():
+    stages = yaml.safe_load(DVC_YAML.read_text())["stages"]
+    missing = sorted(set(stages) - set(report.STAGE_CHAPTERS))
+    assert not missing, f"stages without a chapter in trunkdyn.report.STAGE_CHAPTERS: {missing}"
+    smap = report.study_map(DVC_YAML, PARAMS)
+    assert list(smap["stage"]).count("synth") == 1
+    assert set(smap["stage"]) == set(stages)
+    assert not smap["chapter"].isna().any()
+    assert set(smap["chapter"]) <= set(report.CHAPTER_TITLES)
+
+
+def test_study_map_counts_and_columns():
+    doc = yaml.safe_load(DVC_YAML.read_text())["stages"]
+    params = yaml.safe_load(PARAMS.read_text())
+    smap = report.study_map(DVC_YAML, PARAMS).set_index("stage")
+    for name, spec in doc.items():
+        if "foreach" in spec:
+            expected = len(_resolve(spec["foreach"], params))
+        elif "matrix" in spec:
+            expected = int(np.prod([len(_resolve(v, params)) for v in spec["matrix"].values()]))
+        else:
+            expected = 1
+        assert smap.loc[name, "stages"] == expected, name
+    assert smap.loc["trials", "stages"] == (len(params["cohort"]["subjects"])
+                                            * len(params["cohort"]["conditions"]))
+    assert smap.loc["synth", "command"] == doc["synth"]["cmd"]
+    assert "data/synthetic/{subject}/{condition}_r1.exp" in smap.loc["trials", "reads"]
+    assert "lib/" not in smap.loc["trials", "reads"]
+    assert smap.loc["rest_lengths", "produces"] == "results/rest_lengths/sub{item}.json"
+    # which notebook shows it: the nearest notebooks downstream in the graph
+    assert smap.loc["synth", "shown in"] == "03_fatigue_stability"
+    assert smap.loc["trials", "shown in"] == "03_fatigue_stability"       # via aggregate
+    assert "07_conclusions" in smap.loc["stats_published", "shown in"]
+    assert set(smap.loc["tables_6", "shown in"].split(", ")) == {"06_muscle_forces",
+                                                                 "07_conclusions"}
+    assert smap.loc["notebook_01", "shown in"] == "01_significance_and_map"
+    # SYNTHETIC: the synthetic stages and everything downstream, nothing else
+    assert smap.loc["synth", "SYNTHETIC"] == "yes" and smap.loc["tables_6", "SYNTHETIC"] == "yes"
+    assert smap.loc["stats_published", "SYNTHETIC"] == "" and smap.loc["rest_lengths", "SYNTHETIC"] == ""
+    chapters = list(smap["chapter"].dropna())
+    assert chapters == sorted(chapters)
+    edges = report.stage_edges(report.read_stages(DVC_YAML, PARAMS))
+    for edge in [("synth", "trials"), ("trials", "aggregate"), ("aggregate", "stats_synthetic"),
+                 ("model_cycles", "muscle_forces"), ("muscle_forces", "tables_6"),
+                 ("tables_6", "notebook_07"), ("rest_lengths", "notebook_07")]:
+        assert edge in edges, edge
+    assert ("stats_published", "trials") not in edges
+
+
+def test_study_map_of_another_pipeline(tmp_path):
+    """vars, foreach over a dict, matrix over literal lists; a stage with no chapter."""
+    (tmp_path / "params.yaml").write_text("groups: [a, b, c]\n")
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({
+        "vars": [{"pairs": {"x": 1, "y": 2}}],
+        "stages": {
+            "make": {"foreach": "${groups}", "do": {"cmd": "trunkdyn make ${item}",
+                                                    "outs": ["results/m/${item}.json"]}},
+            "pair": {"foreach": "${pairs}", "do": {"cmd": "trunkdyn pair ${key}",
+                                                   "deps": ["results/m"],
+                                                   "outs": [{"results/p": {"cache": False}}]}},
+            "grid": {"matrix": {"u": [1, 2], "v": [1, 2, 3]},
+                     "cmd": "trunkdyn grid ${item.u} ${item.v}",
+                     "deps": ["results/p/q.csv", "lib/x.py"], "outs": ["results/g/${item.u}"]},
+        }}, sort_keys=False))
+    smap = report.study_map(tmp_path / "dvc.yaml", tmp_path / "params.yaml",
+                            chapters={"make": 3}).set_index("stage")
+    assert smap["stages"].to_dict() == {"make": 3, "pair": 2, "grid": 6}
+    assert smap.loc["grid", "reads"] == "results/p/q.csv"
+    assert smap.loc["grid", "command"] == "trunkdyn grid {u} {v}"
+    assert smap.loc["pair", "produces"] == "results/p"
+    assert pd.isna(smap.loc["pair", "chapter"]) and smap.loc["make", "chapter"] == 3
+    assert list(smap.index) == ["make", "pair", "grid"]    # by chapter, unassigned last
+    edges = report.stage_edges(report.read_stages(tmp_path / "dvc.yaml", tmp_path / "params.yaml"))
+    assert sorted(edges) == [("make", "pair"), ("pair", "grid")]
+    with pytest.raises(InputError, match="no such pipeline file"):
+        report.study_map(tmp_path / "absent.yaml")
+    (tmp_path / "bad.yaml").write_text("stages:\n  s:\n    foreach: ${nowhere}\n    do: {cmd: x}\n")
+    with pytest.raises(InputError, match=r"cannot resolve \$\{nowhere\}"):
+        report.study_map(tmp_path / "bad.yaml", tmp_path / "params.yaml")
+
+
+def test_stage_graph_is_dvc_dag(tmp_path):
+    """The family graph equals the one `dvc dag` builds from the same dvc.yaml."""
+    import shutil
+    import subprocess
+    import sys
+
+    dvc = Path(sys.executable).with_name("dvc")
+    if not dvc.exists():
+        pytest.skip("dvc is not installed in this environment")
+    for name in ("dvc.yaml", "params.yaml"):
+        shutil.copy2(ROOT / name, tmp_path / name)
+    run = lambda *a: subprocess.run([str(dvc), *a], cwd=tmp_path, capture_output=True,  # noqa: E731
+                                    text=True, timeout=120)
+    assert run("init", "--no-scm", "-q").returncode == 0
+    dot = run("dag", "--dot")
+    assert dot.returncode == 0, dot.stderr
+    nodes = re.findall(r'^"([^"]+)";$', dot.stdout, re.M)
+    edges = {(a.split("@")[0], b.split("@")[0])
+             for a, b in re.findall(r'"([^"]+)" -> "([^"]+)"', dot.stdout)}
+    stages = report.read_stages(tmp_path / "dvc.yaml", tmp_path / "params.yaml")
+    assert set(report.stage_edges(stages)) == edges
+    counts = pd.Series([n.split("@")[0] for n in nodes]).value_counts().to_dict()
+    assert {s.name: s.count for s in stages} == counts
+
+
+def test_output_stages_match_dvc_yaml():
+    """Each default output is an out of the stage named in InputError messages."""
+    stages = {s.name: s for s in report.read_stages(DVC_YAML, PARAMS)}
+    for path, stage in report.OUTPUT_STAGES.items():
+        assert any(o == path or o.startswith(path + "/") for o in stages[stage].outs), (path, stage)
+
+
+# --------------------------------------------------------------------------- Chapter 3
+
+def test_table_3_2_comparison_values(results):
+    table = report.table_3_2_comparison(results["published_stats"], PUBLISHED / "table_3_2.csv")
+    rep = json.loads(results["published_stats"].read_text())
+    printed = _rows(PUBLISHED / "table_3_2.csv")
+    assert len(table) == 2 * len(printed)
+    for r in printed:
+        for stat in ("F", "p"):
+            row = table[(table.measure == r["measure"]) & (table.effect == r["effect"])
+                        & (table.statistic == stat)].iloc[0]
+            assert row["published"] == float(r[stat])
+            if r["measure"] == "lambda_max":
+                assert row["reproduced"] == rep["lambda_max"]["effects"][r["effect"]][stat]
+                assert row["difference"] == pytest.approx(row["reproduced"] - float(r[stat]))
+                assert row["reason"] == report.REASONS["same"]
+                assert row["matches printed precision"]
+            else:                      # no per-trial embedding dimensions are published
+                assert np.isnan(row["reproduced"])
+                assert row["reason"] == report.REASONS["not_published"]
+
+
+def test_table_3_2_against_an_independent_anova(results):
+    """The reproduced F equal statsmodels' AnovaRM on Appendix C, replicates averaged."""
+    from statsmodels.stats.anova import AnovaRM
+
+    df = pd.read_csv(PUBLISHED / "appendix_c_lambda.csv", comment="#")
+    cells = df.groupby(["subject", "fatigue", "task", "pelvis"], as_index=False)["lambda_max"].mean()
+    fit = AnovaRM(cells, "lambda_max", "subject", within=["fatigue", "task", "pelvis"]).fit()
+    table = report.table_3_2_comparison(results["published_stats"]).set_index(
+        ["measure", "effect", "statistic"])
+    assert table.loc[("lambda_max", "fatigue", "F"), "reproduced"] == pytest.approx(
+        fit.anova_table.loc["fatigue", "F Value"], rel=1e-9)
+    assert table.loc[("lambda_max", "task:pelvis", "p"), "reproduced"] == pytest.approx(
+        fit.anova_table.loc["task:pelvis", "Pr > F"], rel=1e-9)
+
+
+def test_chapter3_text_comparison(results):
+    t = report.chapter3_text_comparison(results["published_stats"])
+    df = pd.read_csv(PUBLISHED / "appendix_c_lambda.csv", comment="#")
+    after = df.loc[df.fatigue == "after", "lambda_max"]
+    row = t[(t.measure == "lambda_max") & (t.value == "mean after fatigue")].iloc[0]
+    assert row["reproduced"] == pytest.approx(after.mean())
+    assert row["published"] == 0.94 and row["matches printed precision"]
+    sd = t[(t.measure == "lambda_max") & (t.value == "sd after fatigue")].iloc[0]
+    assert sd["reproduced"] == pytest.approx(after.std(ddof=1))
+    post = t[t.value.str.startswith("post-hoc") & (t.measure == "lambda_max")]
+    assert len(post) == 2 and post["matches printed precision"].all()
+    assert t[t.measure == "dimension"]["reproduced"].isna().all()
+
+
+def test_synthetic_anova_is_labelled_and_compares_significance(results):
+    t = report.synthetic_anova_comparison(results["synthetic_stats"])
+    rep = json.loads(results["synthetic_stats"].read_text())
+    assert rep["synthetic"] is True
+    assert (t["data"] == "SYNTHETIC cohort").all()
+    assert t["reason"].str.contains("SYNTHETIC").all()
+    printed = {(r["measure"], r["effect"]): float(r["p"]) for r in _rows(PUBLISHED / "table_3_2.csv")}
+    for _, row in t.iterrows():
+        p = rep[row["measure"]]["effects"][row["effect"]]["p"]
+        assert row["reproduced p"] == p
+        assert row["published p"] == printed[(row["measure"], row["effect"])]
+        assert row["significance agrees"] == ((row["published p"] < 0.05) == (p < 0.05))
+    fat = t[(t.measure == "lambda_max") & (t.effect == "fatigue")].iloc[0]
+    assert fat["published direction"] == "after > before"
+    m = rep["lambda_max"]["means"]["fatigue"]
+    assert fat["reproduced direction"] == ("after > before" if m["after"]["mean"] > m["before"]["mean"]
+                                           else "after < before")
+    assert fat["significance agrees"]                     # the fixture has a real fatigue effect
+
+
+# --------------------------------------------------------------------------- Chapters 5-6
+
+def test_rest_length_comparison_values(results):
+    t = report.rest_length_comparison(results["rest_dir"], subjects=FIXTURE_SUBJECTS)
+    printed = _rows(PUBLISHED / "appendix_c_rest_lengths.csv")
+    loads = {int(r["subject"]): r for r in _rows(PUBLISHED / "appendix_c_standing_loads.csv")}
+    assert len(t) == len(FIXTURE_SUBJECTS) * (len(printed) + 2)
+    for k in FIXTURE_SUBJECTS:
+        rep = json.loads((results["rest_dir"] / f"sub{k}.json").read_text())
+        for r in printed:
+            row = t[(t.subject == k) & (t.quantity == f"rest length {r['disc']}")].iloc[0]
+            assert row["published"] == float(r[f"sub{k}_mm"])
+            assert row["reproduced"] == rep["rest_lengths_mm"][r["disc"]]
+            assert row["difference"] == pytest.approx(row["reproduced"] - row["published"])
+        comp = t[(t.subject == k) & (t.quantity == "standing compression at S1")].iloc[0]
+        assert comp["published"] == float(loads[k]["compression_N"])
+        assert abs(comp["difference"]) < 1.0        # the weight above S1 in both
+    assert t["reason"].isin(set(report.REASONS.values())).all()
+
+
+def test_tables_6_comparison_values(results):
+    t = report.tables_6_comparison(results["tables_csv"])
+    t64 = {int(r["subject"]): r for r in _rows(PUBLISHED / "table_6_4.csv")}
+    t65 = {int(r["subject"]): r for r in _rows(PUBLISHED / "table_6_5.csv")}
+    for k in FIXTURE_SUBJECTS:
+        ds = xr.load_dataset(results["muscles_dir"] / f"sub{k}.nc", engine="scipy")
+        ps = t[(t.subject == k) & (t.quantity == "PS max activation %")].iloc[0]
+        assert ps["published"] == float(t64[k]["PS_pct"])
+        assert ps["reproduced"] == pytest.approx(
+            100 * float(ds["group_activation"].sel(group="PS").max()), abs=0.005)
+        assert ps["data"] == "SYNTHETIC kinematics" and "SYNTHETIC" in ps["reason"]
+        ld = t[(t.subject == k) & (t.quantity == "LD max activation %")].iloc[0]
+        assert np.isnan(ld["reproduced"]) and ld["published"] == float(t64[k]["LD_pct"])
+        assert ld["reason"] == report.REASONS["absent_group"]
+        ql = t[(t.subject == k) & (t.quantity == "QL max activation %")].iloc[0]
+        assert np.isnan(ql["published"]) and ql["reason"] == report.REASONS["not_in_table"]
+        comp = t[(t.subject == k) & (t.quantity == "max compression N")].iloc[0]
+        assert comp["published"] == float(t65[k]["max_compression_N"])
+        assert comp["reproduced"] == pytest.approx(float(ds["s1_compression_N"].max()), abs=0.005)
+        assert comp["difference"] == pytest.approx(comp["reproduced"] - comp["published"])
+
+
+# --------------------------------------------------------------------------- errors
+
+def test_missing_outputs_name_the_stage(tmp_path):
+    absent = tmp_path / "results"
+    calls = [
+        (lambda: report.table_3_2_comparison(absent / "published.json"), "stats_published"),
+        (lambda: report.chapter3_text_comparison(absent / "published.json"), "stats_published"),
+        (lambda: report.synthetic_anova_comparison(absent / "synthetic.json"), "stats_synthetic"),
+        (lambda: report.rest_length_comparison(absent, subjects=[1]), "rest_lengths"),
+        (lambda: report.tables_6_comparison(absent / "tables_6.csv"), "tables_6"),
+    ]
+    for call, stage in calls:
+        with pytest.raises(InputError) as err:
+            call()
+        msg = str(err.value)
+        assert f"'{stage}'" in msg and str(absent) in msg, msg
+    with pytest.raises(InputError, match="kept in git"):
+        report.rest_length_comparison(absent, rest_csv=tmp_path / "rest.csv", subjects=[1])
+
+
+def test_missing_muscle_results_name_the_stage(results, tmp_path):
+    with pytest.raises(InputError, match="'muscle_forces'") as err:
+        report.conclusions(results["published_stats"], results["synthetic_stats"],
+                           results["tables_csv"], tmp_path / "muscles", subjects=FIXTURE_SUBJECTS)
+    assert "sub1.json" in str(err.value)
+    bad = tmp_path / "published.json"
+    bad.write_text("{not json")
+    with pytest.raises(InputError, match="not valid JSON.*stats_published"):
+        report.table_3_2_comparison(bad)
+
+
+# --------------------------------------------------------------------------- figures, conclusions
+
+def test_published_items_point_at_the_notebook_that_shows_them():
+    items = report.published_items(notebooks_dir=ROOT / "notebooks")
+    for it in report.PUBLISHED_ITEMS:
+        if it["notebook"] is None:
+            continue
+        text = (ROOT / "notebooks" / f"{it['notebook']}.ipynb").read_text(encoding="utf-8")
+        assert it["shown_as"] in text, (it["item"], it["notebook"])
+    assert (items["difference"] != "").all()
+
+
+@pytest.mark.skipif(not DISSERTATION.exists(), reason="the dissertation text is not available")
+def test_published_items_cover_every_figure_and_table_of_chapters_2_to_6():
+    text = DISSERTATION.read_text(encoding="utf-8")
+    captions = set(re.findall(r"^(Figure|Table) ?(\d)\. ?(\d+):", text, re.M))
+    wanted = {f"{kind} {ch}.{n}" for kind, ch, n in captions if ch in "23456"}
+    covered = set()
+    for it in report.PUBLISHED_ITEMS:
+        m = re.fullmatch(r"(Figure|Table)s? (\d)\.(\d+)(?:-\d\.(\d+))?", it["item"])
+        if m:
+            kind, ch, lo, hi = m.group(1), m.group(2), int(m.group(3)), int(m.group(4) or m.group(3))
+            covered |= {f"{kind} {ch}.{n}" for n in range(lo, hi + 1)}
+    assert wanted - covered == set()
+    assert "Figure 6.13" in wanted and "Table 3.2" in wanted
+
+
+def test_conclusions_verdicts(results, tmp_path):
+    c = report.conclusions(results["published_stats"], results["synthetic_stats"],
+                           results["tables_csv"], results["muscles_dir"],
+                           subjects=FIXTURE_SUBJECTS).set_index(
+        pd.Index([x["key"] for x in report.CONCLUSIONS]))
+    assert len(c) == len(report.CONCLUSIONS)
+    # Appendix C: fatigue raises λmax (p = 0.005), no fatigue × asymmetry interaction
+    assert c.loc["fatigue", "verdict"] == "supports" and "p = 0.005" in c.loc["fatigue", "evidence"]
+    assert c.loc["fatigue_task", "verdict"] == "supports"
+    assert c.loc["asymmetry", "verdict"] == "supports"
+    assert c.loc["dimension", "verdict"] == "cannot test (SYNTHETIC)"
+    assert c.loc["method", "verdict"] == "supports"
+    # the fixture's loads peak early (compression) and at full flexion (shear): on SYNTHETIC
+    # kinematics that is no test of the claim
+    assert c.loc["loads", "verdict"] == "cannot test (SYNTHETIC)"
+    assert c["verdict"].str.match(r"supports|differs|cannot test").all()
+    # the same files marked as measured kinematics: the rule decides
+    measured = tmp_path / "muscles"
+    paths = _write_muscles(measured, synthetic=False)
+    tables_6(paths, tmp_path / "tables_6.csv")
+    m = report.conclusions(results["published_stats"], results["synthetic_stats"],
+                           tmp_path / "tables_6.csv", measured, subjects=FIXTURE_SUBJECTS)
+    verdict = dict(zip([x["key"] for x in report.CONCLUSIONS], m["verdict"]))
+    assert verdict["loads"] == "supports"
+    t64 = {int(r["subject"]): float(r["PS_pct"]) for r in _rows(PUBLISHED / "table_6_4.csv")}
+    pub = np.array([t64[k] for k in FIXTURE_SUBJECTS])
+    rep = report.tables_6_comparison(tmp_path / "tables_6.csv")
+    ps = rep[rep.quantity == "PS max activation %"]["reproduced"].mean()
+    inside = abs(ps - pub.mean()) <= report.SD_RANGE * pub.std(ddof=1)
+    assert verdict["psoas"] == ("supports" if inside else "differs")
+    assert "SYNTHETIC" not in m.loc[m.index[-1], "evidence"]
+
+
+# --------------------------------------------------------------------------- notebooks
+
+def _outputs(nb):
+    text, images = [], 0
+    for c in nb.cells:
+        for o in c.get("outputs", []):
+            if o.output_type == "stream":
+                text.append(o.text)
+            elif "image/png" in o.get("data", {}):
+                images += 1
+            elif "text/plain" in o.get("data", {}):
+                text.append(o.data["text/plain"])
+    return "".join(text), images
+
+
+def _run_07(tmp_path, params=None):
+    nb = run_notebook(ROOT / "notebooks" / "07_conclusions.ipynb", tmp_path / "07.ipynb",
+                      tmp_path / "07.html", parameters=params, cwd=ROOT)
+    return nb, (tmp_path / "07.html").read_text(encoding="utf-8")
+
+
+def _run_01(tmp_path):
+    nb = run_notebook(ROOT / "notebooks" / "01_significance_and_map.ipynb", tmp_path / "01.ipynb",
+                      tmp_path / "01.html", cwd=ROOT)
+    return nb, (tmp_path / "01.html").read_text(encoding="utf-8")
+
+
+def test_notebook_01(tmp_path):
+    nb, html = _run_01(tmp_path)
+    text, images = _outputs(nb)
+    assert images == 1
+    assert "stages without a chapter: none" in text
+    n = len(yaml.safe_load(DVC_YAML.read_text())["stages"])
+    assert f"{n} stage families" in html
+    assert "SYNTHETIC" in html and "Significance" in html
+    assert not REMOTE_SCRIPT.search(html)
+
+
+def test_notebook_07_on_fixture_results(results, tmp_path):
+    params = {k: str(results[k]) for k in ("published_stats", "synthetic_stats", "rest_dir",
+                                           "tables_csv", "muscles_dir", "params_path")}
+    nb, html = _run_07(tmp_path, params)
+    text, images = _outputs(nb)
+    assert images == 5
+    assert "12 of 12 reproduced values round to the printed figure" in text
+    assert "SYNTHETIC cohort: significance agrees" in text
+    assert "verdicts:" in text and "supports" in text
+    assert "Table 6.5: maximum S1 compression and shear (N), published vs. reproduced " \
+           "(SYNTHETIC kinematics)" in html
+    assert "SYNTHETIC: significance and direction only" in html
+    assert not REMOTE_SCRIPT.search(html)
+
+
+_REAL = ROOT / "results"
+_REAL_INPUTS = ("stats/published.json", "stats/synthetic.json", "model/tables_6.csv")
+
+
+@pytest.mark.skipif(not all((_REAL / p).exists() for p in _REAL_INPUTS)
+                    or not (_REAL / "muscles").is_dir() or not (_REAL / "rest_lengths").is_dir(),
+                    reason="the pipeline's outputs (dvc repro) are not present")
+def test_notebook_07_on_the_pipeline_results(tmp_path):
+    nb, html = _run_07(tmp_path)
+    text, images = _outputs(nb)
+    assert images == 5
+    t = report.table_3_2_comparison()
+    assert f"{int(t['matches printed precision'].sum())} of {int(t['reproduced'].notna().sum())}" in text
+    assert "SYNTHETIC" in html
