@@ -33,3 +33,13 @@ fi
   --no-build-isolation -e .
 # The Jupyter kernel papermill runs the notebooks with is this environment's Python.
 .venv/bin/python -m ipykernel install --sys-prefix --name python3 --display-name "trunkdyn (.venv)" >/dev/null
+# The browser test of the book (tests/test_book.py) drives Debian's headless Chromium.
+if ! command -v chromium >/dev/null 2>&1 || ! command -v chromedriver >/dev/null 2>&1; then
+  if command -v apt-get >/dev/null 2>&1 && [ "$(id -u)" = 0 ]; then
+    { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+        chromium chromium-driver; } >/dev/null 2>&1 \
+      || echo "setup: could not install chromium chromium-driver; the browser test of the book needs them" >&2
+  else
+    echo "setup: the browser test of the book needs chromium and chromium-driver (apt-get install chromium chromium-driver)" >&2
+  fi
+fi
