@@ -28,6 +28,7 @@ stages:
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
       - lib/trunkdyn/pipeline.py
+      - lib/trunkdyn/parallel.py
     params:
       - preprocess
       - stability
@@ -64,6 +65,46 @@ stages:
     outs:
       - results/stats/published.json
 
+  sensitivity:
+    # lambda_max and the fatigue ANOVA for other n, Td and fit windows (Ch. 3, Discussion),
+    # from the series stored per trial.
+    cmd: >-
+      trunkdyn sensitivity --trials results/trials --out results/sensitivity.nc
+      --summary results/sensitivity.json --params params.yaml
+    deps:
+      - results/trials
+      - lib/trunkdyn/sensitivity.py
+      - lib/trunkdyn/stability
+      - lib/trunkdyn/stats.py
+      - lib/trunkdyn/pipeline.py
+    params:
+      - sensitivity
+      - stability
+      - cohort
+    outs:
+      - results/sensitivity.nc
+      - results/sensitivity.json
+
+  notebook_01:
+    # Chapter 1: significance and the study map, parsed from this file. DVC refuses dvc.yaml
+    # as a dependency; a new stage needs its chapter in lib/trunkdyn/report.py (enforced by
+    # tests/test_report.py), which reruns this stage. After other edits of the pipeline:
+    # `dvc repro -f notebook_01`.
+    cmd: >-
+      trunkdyn notebook notebooks/01_significance_and_map.ipynb
+      --out results/notebooks/01_significance_and_map.ipynb
+      --html results/html/01_significance_and_map.html
+    deps:
+      - notebooks/01_significance_and_map.ipynb
+      - lib/trunkdyn/report.py
+      - lib/trunkdyn/notebook.py
+    params:
+      - cohort
+      - model.subjects
+    outs:
+      - results/notebooks/01_significance_and_map.ipynb
+      - results/html/01_significance_and_map.html
+
   notebook_02:
     cmd: >-
       trunkdyn notebook notebooks/02_stability_background.ipynb
@@ -95,6 +136,10 @@ stages:
       - results/stability.nc
       - results/stats/synthetic.json
       - results/stats/published.json
+      - results/sensitivity.nc
+      - results/trials
+      - lib/trunkdyn/explore.py
+      - lib/trunkdyn/sensitivity.py
     params:
       - preprocess
       - stability
@@ -203,8 +248,53 @@ stages:
       - lib/trunkdyn/notebook.py
       - results/muscles
       - results/model/tables_6.csv
+      - lib/trunkdyn/explore.py
+      - lib/trunkdyn/optimize
+      - lib/trunkdyn/model
+      - lib/trunkdyn/pipeline_model.py
     params:
-      - model.subjects
+      - model
+      - muscle_forces
     outs:
       - results/notebooks/06_muscle_forces.ipynb
       - results/html/06_muscle_forces.html
+
+  notebook_07:
+    # Chapter 7: every published table and figure beside the compendium's reproduction.
+    cmd: >-
+      trunkdyn notebook notebooks/07_conclusions.ipynb
+      --out results/notebooks/07_conclusions.ipynb
+      --html results/html/07_conclusions.html
+    deps:
+      - notebooks/07_conclusions.ipynb
+      - lib/trunkdyn/report.py
+      - lib/trunkdyn/notebook.py
+      - lib/trunkdyn/stats.py
+      - results/stats/published.json
+      - results/stats/synthetic.json
+      - results/rest_lengths
+      - results/model/tables_6.csv
+      - results/muscles
+      - data/published/table_3_2.csv
+      - data/published/chapter3_means.csv
+      - data/published/chapter3_posthoc.csv
+      - data/published/appendix_c_rest_lengths.csv
+      - data/published/appendix_c_standing_loads.csv
+    params:
+      - model.subjects
+    outs:
+      - results/notebooks/07_conclusions.ipynb
+      - results/html/07_conclusions.html
+
+  book:
+    # The executed chapter notebooks as a static HTML book (offline), with a provenance page
+    # for every input (data/published, myo-sim geometry, the SYNTHETIC data).
+    cmd: trunkdyn book --notebooks results/notebooks --out results/book --data data
+    deps:
+      - results/notebooks
+      - lib/trunkdyn/book.py
+      - data/published
+      - data/synthetic
+      - data/synthetic_cycles
+    outs:
+      - results/book

@@ -46,6 +46,11 @@ def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True,
                        help="least-squares fit window, s (default 0 1.5, Appendix B)")
 
 
+def _add_progress_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on standard error (default: when it is a terminal)")
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with usage errors as one line on stderr (exit status 2)."""
 
@@ -103,6 +108,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--condition", required=True, help="<fatigue>_<task>_<pelvis>")
     p.add_argument("--out", required=True, help="directory for <subject>/<trial>.nc")
     p.add_argument("--params", default=None)
+    _add_progress_option(p)
 
     p = cmd("aggregate", "pipeline stage: per-trial netCDFs → one Dataset")
     p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
@@ -114,12 +120,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("source", help="stability .nc or a tidy CSV")
     p.add_argument("--out", required=True, help="output JSON report")
 
+    p = cmd("sensitivity", "pipeline stage: λmax and the fatigue ANOVA for other n, Td and "
+                           "fit windows")
+    p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
+    p.add_argument("--out", required=True, help="output netCDF")
+    p.add_argument("--summary", default=None, help="write the JSON summary here")
+    p.add_argument("--params", default=None,
+                   help="params.yaml (sections sensitivity, stability, cohort)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="processes over trials (default 1; results do not depend on it)")
+
     p = cmd("notebook", "execute a chapter notebook (papermill), strip volatile metadata, render HTML")
     p.add_argument("src", help="notebook to execute")
     p.add_argument("--out", required=True, help="executed notebook (.ipynb)")
     p.add_argument("--html", default=None, help="HTML rendering")
     p.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
                    metavar=("NAME", "VALUE"), help="notebook parameter (VALUE parsed as YAML)")
+
+    p = cmd("book", "render the executed chapter notebooks into a static HTML book (offline)")
+    p.add_argument("--notebooks", default="results/notebooks",
+                   help="directory of executed chapter notebooks NN_*.ipynb")
+    p.add_argument("--out", default="results/book", help="book directory (replaced atomically)")
+    p.add_argument("--data", default="data",
+                   help="data directory read for the provenance page (published/, synthetic/, ...)")
 
     p = cmd("synth-cycles", "write the SYNTHETIC flexion-extension cycle of each model subject")
     p.add_argument("--out", required=True, help="output directory (sub<k>_angles.csv)")
@@ -146,10 +169,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--params", default=None, help="params.yaml: only model.subjects")
     p.add_argument("--out", required=True, help="output CSV")
 
-    p = cmd("cohort", "analyse every trial of a directory (parallel), ANOVA of λmax")
+    p = cmd("cohort", "analyse every trial of a directory (parallel, Dask), ANOVA of λmax")
     p.add_argument("raw")
-    p.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: params compute.workers; 0/1: serial)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler (default: $TRUNKDYN_SCHEDULER, else "
+                        "params compute.scheduler_address)")
     p.add_argument("--params", default=None)
+    _add_progress_option(p)
     p.add_argument("--out", default=None, help="write the per-trial table (CSV) here")
     return ap
 
@@ -260,7 +288,10 @@ def run(args) -> int:
 
     if c == "trials":
         params = load_params(args.params)
-        written = pipeline.trials_stage(args.raw, args.subject, args.condition, args.out, params)
+        from .parallel import show_progress
+
+        written = pipeline.trials_stage(args.raw, args.subject, args.condition, args.out, params,
+                                        progress=show_progress(args.progress))
         _emit(args, {"written": written}, "\n".join(written))
         return 0
 
@@ -297,6 +328,22 @@ def run(args) -> int:
         _emit(args, report, "\n".join(lines))
         return 0
 
+    if c == "sensitivity":
+        from .sensitivity import sensitivity_stage
+
+        if args.workers < 1:
+            raise InputError(f"--workers must be at least 1, got {args.workers}")
+        summ = sensitivity_stage(args.trials, args.out, args.summary,
+                                 load_params(args.params), workers=args.workers)
+        label = " (SYNTHETIC)" if summ["synthetic"] else ""
+        lines = [f"{summ['trials']} trials{label}, {summ['settings']} settings: fatigue effect "
+                 f"(p < {summ['alpha']:g}, after > before) in {summ['fatigue_survives']}"]
+        lines += [f"  {r['label']}: F({r['df'][0]},{r['df'][1]}) = {r['fatigue_F']:.2f}, "
+                  f"p = {r['fatigue_p']:.4f}, {r['mean_before']:.3f} → {r['mean_after']:.3f}"
+                  f"{'' if r['survives'] else '  (lost)'}" for r in summ["per_setting"]]
+        _emit(args, summ, "\n".join(lines))
+        return 0
+
     if c == "notebook":
         import yaml
 
@@ -306,6 +353,14 @@ def run(args) -> int:
         run_notebook(args.src, args.out, args.html, parameters=parameters)
         _emit(args, {"notebook": args.out, "html": args.html},
               f"{args.src} → {args.out}" + (f", {args.html}" if args.html else ""))
+        return 0
+
+    if c == "book":
+        from .book import build_book
+
+        info = build_book(args.notebooks, args.out, data_dir=args.data)
+        _emit(args, info, f"{len(info['chapters'])} chapters, {len(info['pages'])} files → "
+                          f"{info['book']}/index.html")
         return 0
 
     if c == "synth-cycles":
@@ -369,8 +424,14 @@ def run(args) -> int:
     if c == "cohort":
         from .stats import rm_anova
 
+        from .parallel import show_progress
+
         params = load_params(args.params)
-        df = pipeline.analyze_cohort(args.raw, params, workers=args.workers)
+        if args.workers is not None and args.workers < 0:
+            raise InputError(f"--workers must be at least 0, got {args.workers}")
+        df = pipeline.analyze_cohort(args.raw, params, workers=args.workers,
+                                     scheduler_address=args.scheduler,
+                                     progress=show_progress(args.progress))
         if args.out:
             write_text_atomic(args.out, df.to_csv(index=False))
         table = rm_anova(df, "lambda_max")
