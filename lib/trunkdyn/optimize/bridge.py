@@ -351,10 +351,19 @@ class CycleNLP:
         Number of chained steps.
     options : dict, optional
         Extra Ipopt options, merged over the step model's.
+    threads : int
+        Threads evaluating the steps' functions and derivatives (CasADi's threaded map);
+        the result does not depend on it.
     """
 
-    def __init__(self, step: CasadiNLP, links, n_steps: int, options: dict | None = None):
+    def __init__(self, step: CasadiNLP, links, n_steps: int, options: dict | None = None,
+                 threads: int = 1):
         import casadi as ca
+
+        def mapped(fn):
+            if threads > 1:
+                return fn.map(n_steps, "thread", int(threads))
+            return fn.map(n_steps)
 
         Sym = ca.MX
         self.step = step
@@ -374,7 +383,7 @@ class CycleNLP:
             prev[p_idx.tolist()] = X[x_idx.tolist(), t - 1]
             cols.append((1 - sel) * P[:, t] + prev)
         Pm = ca.horzcat(*cols)
-        fmap = step.function.map(n_steps)
+        fmap = mapped(step.function)
         f, g = fmap(X, Pm)
         opts = dict(step.options)
         opts.update(options or {})
@@ -384,15 +393,15 @@ class CycleNLP:
         # symbolic Hessians, mapped, instead of differentiating the mapped graph twice.
         lam_f = Sym.sym("lam_f")
         lam_g = Sym.sym("lam_g", step.function.size1_out(1), n_steps)
-        blocks = step.hessian_function().map(n_steps)(X, Pm, ca.repmat(lam_f, 1, n_steps),
+        blocks = mapped(step.hessian_function())(X, Pm, ca.repmat(lam_f, 1, n_steps),
                                                       lam_g)
         hess = ca.diagcat(*ca.horzsplit(blocks, nx))
         opts["hess_lag"] = ca.Function("nlp_hess_l", [xs, ps, lam_f, ca.vec(lam_g)], [hess])
         # Likewise the constraint Jacobian is block-bidiagonal: ∂g_t/∂x_t, and ∂g_t/∂x_{t−1}
         # through the linked parameters.
         jx, jp = step.jacobian_functions()
-        jx_blocks = ca.horzsplit(jx.map(n_steps)(X, Pm), nx)
-        jp_blocks = ca.horzsplit(jp.map(n_steps)(X, Pm), n_p)
+        jx_blocks = ca.horzsplit(mapped(jx)(X, Pm), nx)
+        jp_blocks = ca.horzsplit(mapped(jp)(X, Pm), n_p)
         ng = step.function.size1_out(1)
         link = ca.DM.zeros(n_p, nx)           # parameter k of step t ← variable j of t−1
         for k, j in zip(p_idx, x_idx):
@@ -405,7 +414,7 @@ class CycleNLP:
                 row[t - 1] = ca.mtimes(jp_blocks[t], link)
             rows.append(row)
         opts["jac_g"] = ca.Function("nlp_jac_g", [xs, ps], [ca.vec(g), ca.blockcat(rows)])
-        gf = step.gradient_function().map(n_steps)(X, Pm)
+        gf = mapped(step.gradient_function())(X, Pm)
         opts["grad_f"] = ca.Function("nlp_grad_f", [xs, ps], [ca.sum2(f), ca.vec(gf)])
         # vec(X) and vec(g) run step by step, as the (n_steps, ·) arrays do row by row
         self.solver = ca.nlpsol("trunkdyn_cycle", "ipopt",

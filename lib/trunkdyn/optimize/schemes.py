@@ -50,9 +50,11 @@ WINDOW_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
 #: Steps each solve of the per-step scheme looks ahead. Appendix B's scheme is 1 (each
 #: step alone); linked by Newmark's rule under Appendix B's rate bounds, that greedy
 #: scheme drives the translational velocities to their bounds within a few steps and then
-#: cannot satisfy the equations of motion (subject 1: infeasible at step 5). Looking a few
-#: steps ahead keeps it feasible (measured per subject, benchmarks/README.md).
-PER_STEP_HORIZON = 4
+#: cannot satisfy the equations of motion (subject 1: infeasible at step 5). Looking ahead
+#: keeps it feasible: subject 1 fails with 2 steps, subject 5 with 3, 4 and 6 (near
+#: t = 0.2 s, where doubling the window no longer helps because the kept steps have
+#: already gone too far); 8 solves all five (measured, benchmarks/README.md).
+PER_STEP_HORIZON = 8
 #: Longest look-ahead the per-step scheme tries for a step it cannot otherwise solve.
 MAX_HORIZON = 16
 NB = geo.N_BODIES
@@ -265,13 +267,15 @@ def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool) -> CycleSoluti
                          total, look_ahead=np.ones(n, int))
 
 
-def _chain(problem: StepProblem, n_steps: int, options: dict | None = None):
-    """The compiled chain of ``n_steps`` steps (built once per problem and length)."""
+def _chain(problem: StepProblem, n_steps: int, options: dict | None = None,
+           threads: int = 1):
+    """The compiled chain of ``n_steps`` steps (built once per problem, length, options)."""
     cache = problem.__dict__.setdefault("_chains", {})
-    key = (n_steps, None if not options else tuple(sorted(options.items())))
+    key = (n_steps, None if not options else tuple(sorted(options.items())), threads)
     if key not in cache:
         links = [(problem.pos[f"prev_{name}"], problem.pos[name]) for name in _STATE]
-        cache[key] = bridge.CycleNLP(problem.nlp, links, n_steps, options=options)
+        cache[key] = bridge.CycleNLP(problem.nlp, links, n_steps, options=options,
+                                     threads=threads)
     return cache[key]
 
 
@@ -356,14 +360,15 @@ def _power(alpha, mass, cost: CostParameters) -> float:
                                             * (1 - np.cos(a * np.pi / 2)))))
 
 
-def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
-                       options: dict | None = None) -> CycleSolution:
-    """The whole cycle as one NLP (see :class:`~.bridge.CycleNLP`)."""
+def solve_simultaneous(problem: StepProblem, kin, *, x0=None, options: dict | None = None,
+                       threads: int = 1) -> CycleSolution:
+    """The whole cycle as one NLP (see :class:`~.bridge.CycleNLP`); ``threads`` evaluate
+    the steps' derivatives in parallel (same result)."""
     th, thd, thdd = _kinematics(kin)
     n = th.shape[0]
     params = np.array([_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
     start = time.perf_counter()
-    cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})})
+    cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})}, threads=threads)
     if x0 is None:
         x0 = initial_guess(problem, kin)
     res = cycle.solve(x0, params, *_chain_bounds(problem, n, first=True))
