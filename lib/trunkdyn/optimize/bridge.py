@@ -351,18 +351,12 @@ class CycleNLP:
         Number of chained steps.
     options : dict, optional
         Extra Ipopt options, merged over the step model's.
-    threads : int
-        Threads evaluating the steps' functions and derivatives (CasADi's threaded map);
-        the result does not depend on it.
     """
 
-    def __init__(self, step: CasadiNLP, links, n_steps: int, options: dict | None = None,
-                 threads: int = 1):
+    def __init__(self, step: CasadiNLP, links, n_steps: int, options: dict | None = None):
         import casadi as ca
 
         def mapped(fn):
-            if threads > 1:
-                return fn.map(n_steps, "thread", int(threads))
             return fn.map(n_steps)
 
         Sym = ca.MX

@@ -267,15 +267,13 @@ def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool) -> CycleSoluti
                          total, look_ahead=np.ones(n, int))
 
 
-def _chain(problem: StepProblem, n_steps: int, options: dict | None = None,
-           threads: int = 1):
+def _chain(problem: StepProblem, n_steps: int, options: dict | None = None):
     """The compiled chain of ``n_steps`` steps (built once per problem, length, options)."""
     cache = problem.__dict__.setdefault("_chains", {})
-    key = (n_steps, None if not options else tuple(sorted(options.items())), threads)
+    key = (n_steps, None if not options else tuple(sorted(options.items())))
     if key not in cache:
         links = [(problem.pos[f"prev_{name}"], problem.pos[name]) for name in _STATE]
-        cache[key] = bridge.CycleNLP(problem.nlp, links, n_steps, options=options,
-                                     threads=threads)
+        cache[key] = bridge.CycleNLP(problem.nlp, links, n_steps, options=options)
     return cache[key]
 
 
@@ -360,15 +358,14 @@ def _power(alpha, mass, cost: CostParameters) -> float:
                                             * (1 - np.cos(a * np.pi / 2)))))
 
 
-def solve_simultaneous(problem: StepProblem, kin, *, x0=None, options: dict | None = None,
-                       threads: int = 1) -> CycleSolution:
-    """The whole cycle as one NLP (see :class:`~.bridge.CycleNLP`); ``threads`` evaluate
-    the steps' derivatives in parallel (same result)."""
+def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
+                       options: dict | None = None) -> CycleSolution:
+    """The whole cycle as one NLP (see :class:`~.bridge.CycleNLP`)."""
     th, thd, thdd = _kinematics(kin)
     n = th.shape[0]
     params = np.array([_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
     start = time.perf_counter()
-    cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})}, threads=threads)
+    cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})})
     if x0 is None:
         x0 = initial_guess(problem, kin)
     res = cycle.solve(x0, params, *_chain_bounds(problem, n, first=True))
