@@ -72,3 +72,17 @@ def tiny_muscle_results(tmp_path_factory):
     tables_6([out / "muscles" / "sub1.nc"], out / "tables_6.csv")
     return {"dir": out, "params_path": out / "params.yaml", "params": params,
             "nc": out / "muscles" / "sub1.nc", "tables": out / "tables_6.csv", "ds": ds}
+
+
+def notebook_outputs(nb):
+    """(all text output, number of PNG images) of an executed notebook."""
+    text, images = [], 0
+    for c in nb.cells:
+        for o in c.get("outputs", []):
+            if o.output_type == "stream":
+                text.append(o.text)
+            elif "image/png" in o.get("data", {}):
+                images += 1
+            elif "text/plain" in o.get("data", {}):
+                text.append(o.data["text/plain"])
+    return "".join(text), images

@@ -13,6 +13,8 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 from trunkdyn.errors import InputError
 from trunkdyn.notebook import run_notebook
 
+from .conftest import notebook_outputs
+
 ROOT = Path(__file__).resolve().parents[1]
 NOTEBOOKS = ROOT / "notebooks"
 
@@ -143,24 +145,12 @@ def test_unknown_parameter_is_an_error(tmp_path):
     assert not (tmp_path / "o.ipynb").exists()
 
 
-def _outputs(nb):
-    text, images = [], 0
-    for c in nb.cells:
-        for o in c.get("outputs", []):
-            if o.output_type == "stream":
-                text.append(o.text)
-            elif "image/png" in o.get("data", {}):
-                images += 1
-            elif "text/plain" in o.get("data", {}):
-                text.append(o.data["text/plain"])
-    return "".join(text), images
-
 
 def test_notebook_02_reduced(tmp_path):
     """Chapter 2's Lorenz example on a short series (the full run is marked slow)."""
     nb = run_notebook(NOTEBOOKS / "02_stability_background.ipynb", tmp_path / "02.ipynb",
                       tmp_path / "02.html", parameters={"n_samples": 3000}, cwd=ROOT)
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images == 5  # Figures 2.1-2.5
     assert "λmax =" in text and "0.906" in text
     html = (tmp_path / "02.html").read_text(encoding="utf-8")
@@ -171,7 +161,7 @@ def test_notebook_02_reduced(tmp_path):
 def test_notebook_02_full(tmp_path):
     nb = run_notebook(NOTEBOOKS / "02_stability_background.ipynb", tmp_path / "02.ipynb",
                       tmp_path / "02.html", cwd=ROOT)
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images == 5
     lam = float(re.search(r"λmax = ([0-9.]+) per time unit", text).group(1))
     assert abs(lam - 0.906) / 0.906 < 0.10
@@ -189,7 +179,7 @@ _NB03_INPUTS = ("data/synthetic/S01/before_symmetric_constrained_r1.exp", "resul
 def test_notebook_03(tmp_path):
     nb = run_notebook(NOTEBOOKS / "03_fatigue_stability.ipynb", tmp_path / "03.ipynb",
                       tmp_path / "03.html", cwd=ROOT)
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images >= 14                    # + sensitivity figure, grid, divergence view
     assert "identical to kinematics.preprocess: True" in text
     assert "agrees with a fresh ANOVA" in text and ": True" in text
@@ -210,7 +200,7 @@ def test_notebook_06_reduced(tmp_path, tiny_muscle_results):
                       parameters={"results_dir": str(r["nc"].parent),
                                   "tables_csv": str(r["tables"]),
                                   "params_path": str(r["params_path"]), "explore_step": 3})
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images == 3                     # subject 1's panels, S1 loads, the re-solved step
     assert "Ipopt: Solve_Succeeded" in text and "EOM residual" in text
     assert "interactive controls" in text
@@ -229,6 +219,6 @@ _NB06_INPUTS = ("results/muscles/sub1.nc", "results/model/tables_6.csv")
 def test_notebook_06(tmp_path):
     nb = run_notebook(NOTEBOOKS / "06_muscle_forces.ipynb", tmp_path / "06.ipynb",
                       tmp_path / "06.html", cwd=ROOT)
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images >= 3
     assert "Ipopt: Solve_Succeeded" in text

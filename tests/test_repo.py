@@ -58,23 +58,13 @@ def test_dvc_pipeline_reduced(tmp_path):
     but not the synthetic cohort nor the muscle forces; a model parameter reruns the muscle
     forces. (The reruns are checked on the study's results, without re-rendering the
     notebooks and the book, whose stages are tested above and in test_book/test_report.)"""
-    dvc = Path(sys.executable).with_name("dvc")
-    if not dvc.exists():
-        pytest.skip("dvc is not installed in this environment")
-    repo = tmp_path / "repo"
-    repo.mkdir()
-    _copy_repo(repo)
+    def reduce(params):
+        params["cohort"]["subjects"] = ["S01", "S02"]
+        params["model"]["subjects"] = [1]
+        params["muscle_forces"]["n_steps"] = 8
+
+    repo, dvc, env, run = _dvc_repo(tmp_path, reduce)
     params = yaml.safe_load((repo / "params.yaml").read_text())
-    params["cohort"]["subjects"] = ["S01", "S02"]
-    params["model"]["subjects"] = [1]
-    params["muscle_forces"]["n_steps"] = 8
-    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    env = dict(os.environ, PATH=str(dvc.parent) + os.pathsep + os.environ.get("PATH", ""))
-    run = lambda *a: subprocess.run(a, cwd=repo, env=env, capture_output=True, text=True,  # noqa: E731
-                                    timeout=900)
-    for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
-                ["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "t"]):
-        assert run(*cmd).returncode == 0
     first = run(str(dvc), "repro")
     assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
     assert (repo / "results/stability.nc").exists()

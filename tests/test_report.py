@@ -28,7 +28,7 @@ from trunkdyn.notebook import run_notebook
 from trunkdyn.pipeline_model import summary as muscle_summary
 from trunkdyn.pipeline_model import tables_6, write_netcdf
 
-from .conftest import DISSERTATION, ROOT
+from .conftest import DISSERTATION, ROOT, notebook_outputs
 
 PUBLISHED = ROOT / "data" / "published"
 DVC_YAML = ROOT / "dvc.yaml"
@@ -448,18 +448,6 @@ def test_conclusions_verdicts(results, tmp_path):
 
 # --------------------------------------------------------------------------- notebooks
 
-def _outputs(nb):
-    text, images = [], 0
-    for c in nb.cells:
-        for o in c.get("outputs", []):
-            if o.output_type == "stream":
-                text.append(o.text)
-            elif "image/png" in o.get("data", {}):
-                images += 1
-            elif "text/plain" in o.get("data", {}):
-                text.append(o.data["text/plain"])
-    return "".join(text), images
-
 
 def _run_07(tmp_path, params=None):
     nb = run_notebook(ROOT / "notebooks" / "07_conclusions.ipynb", tmp_path / "07.ipynb",
@@ -475,7 +463,7 @@ def _run_01(tmp_path):
 
 def test_notebook_01(tmp_path):
     nb, html = _run_01(tmp_path)
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images == 1
     assert "stages without a chapter: none" in text
     n = len(yaml.safe_load(DVC_YAML.read_text())["stages"])
@@ -488,7 +476,7 @@ def test_notebook_07_on_fixture_results(results, tmp_path):
     params = {k: str(results[k]) for k in ("published_stats", "synthetic_stats", "rest_dir",
                                            "tables_csv", "muscles_dir", "params_path")}
     nb, html = _run_07(tmp_path, params)
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images == 5
     assert "12 of 12 reproduced values round to the printed figure" in text
     assert "SYNTHETIC cohort: significance agrees" in text
@@ -508,7 +496,7 @@ _REAL_INPUTS = ("stats/published.json", "stats/synthetic.json", "model/tables_6.
                     reason="the pipeline's outputs (dvc repro) are not present")
 def test_notebook_07_on_the_pipeline_results(tmp_path):
     nb, html = _run_07(tmp_path)
-    text, images = _outputs(nb)
+    text, images = notebook_outputs(nb)
     assert images == 5
     t = report.table_3_2_comparison()
     assert f"{int(t['matches printed precision'].sum())} of {int(t['reproduced'].notna().sum())}" in text

@@ -186,12 +186,12 @@ def _scalar_row(path: Path) -> dict:
     return row
 
 
-def aggregate(trial_dir, out_path, *, subjects=None, conditions=None) -> xr.Dataset:
-    """Gather per-trial netCDFs into one Dataset (subject, fatigue, task, pelvis, replicate).
+def trial_files(trial_dir, subjects=None, conditions=None) -> list[Path]:
+    """The per-trial netCDFs ``<trial_dir>/<subject>/<condition>_r<k>.nc``, sorted.
 
-    With ``subjects`` and ``conditions`` (as in ``params.yaml``'s ``cohort`` section) only
-    those trials are gathered — results left over from a larger earlier cohort are not —
-    and a missing one is an error; otherwise every ``<subject>/<trial>.nc`` is.
+    With ``subjects`` and ``conditions`` (``params.yaml``'s ``cohort``) exactly those
+    trials, a missing one being an error (results left over from a larger earlier cohort
+    are not picked up); otherwise every ``*/*.nc``.
     """
     root = Path(trial_dir)
     if subjects is None or conditions is None:
@@ -207,6 +207,17 @@ def aggregate(trial_dir, out_path, *, subjects=None, conditions=None) -> xr.Data
                 files += found
     if not files:
         raise InputError("no per-trial results (<subject>/<trial>.nc)", source=str(trial_dir))
+    return files
+
+
+def aggregate(trial_dir, out_path, *, subjects=None, conditions=None) -> xr.Dataset:
+    """Gather per-trial netCDFs into one Dataset (subject, fatigue, task, pelvis, replicate).
+
+    With ``subjects`` and ``conditions`` (as in ``params.yaml``'s ``cohort`` section) only
+    those trials are gathered — results left over from a larger earlier cohort are not —
+    and a missing one is an error; otherwise every ``<subject>/<trial>.nc`` is.
+    """
+    files = trial_files(trial_dir, subjects, conditions)
     table = pd.DataFrame([_scalar_row(f) for f in files])
     ds = (table.set_index(["subject", "fatigue", "task", "pelvis", "replicate"])
           .drop(columns="synthetic").to_xarray())

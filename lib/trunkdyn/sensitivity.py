@@ -192,22 +192,9 @@ def read_trials(trial_dir, *, subjects=None, conditions=None) -> list[dict]:
     With ``subjects`` and ``conditions`` (``params.yaml``'s ``cohort``) exactly those
     trials are read and a missing one is an error; otherwise every ``*/*.nc``.
     """
-    from .pipeline import parse_trial_name
+    from .pipeline import parse_trial_name, trial_files
 
-    root = Path(trial_dir)
-    if subjects is None or conditions is None:
-        files = sorted(root.glob("*/*.nc"))
-    else:
-        files = []
-        for subj in subjects:
-            for cond in conditions:
-                found = sorted((root / subj).glob(f"{cond}_r*.nc"))
-                if not found:
-                    raise InputError(f"no results for {subj} {cond} ({cond}_r*.nc)",
-                                     source=str(root / subj))
-                files += found
-    if not files:
-        raise InputError("no per-trial results (<subject>/<trial>.nc)", source=str(trial_dir))
+    files = trial_files(trial_dir, subjects, conditions)
     trials = []
     for f in files:
         with xr.open_dataset(f, engine="scipy") as ds:
