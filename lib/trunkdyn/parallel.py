@@ -39,7 +39,7 @@ from typing import Any, Callable, Iterable
 
 from .errors import ComputeError, InputError, TrunkdynError
 
-__all__ = ["ENV_SCHEDULER", "compute_options", "map_items", "show_progress"]
+__all__ = ["ENV_SCHEDULER", "compute_options", "map_items", "progress_bar", "show_progress"]
 
 #: Environment variable naming a Dask scheduler (``tcp://host:8786``); overrides params.
 ENV_SCHEDULER = "TRUNKDYN_SCHEDULER"
@@ -87,7 +87,8 @@ def show_progress(flag: bool | None = None, stream=None) -> bool:
         return False
 
 
-def _bar(total: int, progress: bool, label: str):
+def progress_bar(total: int, progress: bool, label: str):
+    """A tqdm bar of ``total`` items on standard error, drawn only if ``progress``."""
     from tqdm import tqdm
 
     # Standard error only: standard output carries the --json payload.
@@ -137,7 +138,7 @@ def map_items(fn: Callable[[Any], Any], items: Iterable, *, scheduler_address: s
         return []
     if scheduler_address is None and min(workers, len(items)) <= 1:
         out = []
-        with _bar(len(items), progress, label) as bar:
+        with progress_bar(len(items), progress, label) as bar:
             for item in items:
                 out.append(fn(item))
                 bar.update()
@@ -180,7 +181,7 @@ def _run(client, fn, items, progress, label) -> list:
     index = {f.key: k for k, f in enumerate(futures)}
     out: list = [None] * len(items)
     try:
-        with _bar(len(items), progress, label) as bar:
+        with progress_bar(len(items), progress, label) as bar:
             for fut in as_completed(futures, loop=client.loop):
                 if fut.status == "error":
                     exc = fut.exception()

@@ -141,7 +141,10 @@ def muscle_forces(subject: int, params: dict | None = None, *, scheme: str | Non
     build_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     if scheme == "per-step":
-        sol = sc.solve_per_step(problem, kin, horizon=opt["look_ahead"])
+        from .parallel import show_progress
+
+        sol = sc.solve_per_step(problem, kin, horizon=opt["look_ahead"],
+                                progress=show_progress())
     else:
         sol = sc.solve_simultaneous(problem, kin)
     solve_s = time.perf_counter() - t0

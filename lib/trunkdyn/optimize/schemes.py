@@ -211,7 +211,7 @@ def _fail(problem, kin, step: int, res: bridge.SolveResult, scheme: str):
 
 
 def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
-                   horizon: int | None = None) -> CycleSolution:
+                   horizon: int | None = None, progress: bool = False) -> CycleSolution:
     """The dissertation's scheme: step after step, each warm-started from the last.
 
     Parameters
@@ -226,17 +226,23 @@ def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
         step minimises its own metabolic power alone, as Appendix B does; with h > 1 it
         minimises the power of steps t … t+h−1 under the same constraints and keeps step
         t (the last window keeps all its steps). See :data:`PER_STEP_HORIZON`.
+    progress : bool
+        Show the steps solved so far on standard error.
     """
     h = PER_STEP_HORIZON if horizon is None else int(horizon)
     if h < 1:
         raise InputError(f"per-step horizon must be at least 1 step, got {horizon}")
     th = _kinematics(kin)[0]
-    if h == 1 or th.shape[0] <= 1:
-        return _solve_greedy(problem, kin, warm_start=warm_start)
-    return _solve_receding(problem, kin, min(h, th.shape[0]), warm_start=warm_start)
+    from ..parallel import progress_bar
+
+    with progress_bar(th.shape[0], progress, f"subject {problem.setup.subject.id}") as bar:
+        if h == 1 or th.shape[0] <= 1:
+            return _solve_greedy(problem, kin, warm_start=warm_start, bar=bar)
+        return _solve_receding(problem, kin, min(h, th.shape[0]), warm_start=warm_start,
+                               bar=bar)
 
 
-def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool) -> CycleSolution:
+def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool, bar) -> CycleSolution:
     th, thd, thdd = _kinematics(kin)
     n = th.shape[0]
     nlp = problem.nlp
@@ -263,6 +269,7 @@ def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool) -> CycleSoluti
         iters.append(res.iterations)
         total += res.objective
         x0, lam_g, lam_x = res.x, res.lam_g, res.lam_x
+        bar.update(1)
     return CycleSolution("per-step", np.array(xs), status, np.array(iters), np.array(times),
                          total, look_ahead=np.ones(n, int))
 
@@ -286,7 +293,8 @@ def _chain_bounds(problem: StepProblem, n_steps: int, first: bool):
     return b
 
 
-def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool) -> CycleSolution:
+def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
+                    bar) -> CycleSolution:
     """Per-step scheme with a look-ahead of ``h`` steps (a receding horizon).
 
     Each window starts at the next step to keep; near the end of the cycle the window
@@ -341,6 +349,7 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool) -> C
             objective += _power(res.x[k - lo][pos["alpha"]], problem.setup.mass_kg,
                                 problem.cost)
         t = keep[-1] + 1
+        bar.update(len(keep))
         # multipliers of the next window (h steps from t): this window's, shifted
         lam = None
         if warm_start and t < n and size == h and min(t, n - h) == lo + 1:
