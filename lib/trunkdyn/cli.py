@@ -127,8 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--summary", default=None, help="write the JSON summary here")
     p.add_argument("--params", default=None,
                    help="params.yaml (sections sensitivity, stability, cohort)")
-    p.add_argument("--workers", type=int, default=1,
-                   help="processes over trials (default 1; results do not depend on it)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes over trials (default: compute.workers of --params; "
+                        "results do not depend on it)")
 
     p = cmd("notebook", "execute a chapter notebook (papermill), strip volatile metadata, render HTML")
     p.add_argument("src", help="notebook to execute")
@@ -331,10 +332,14 @@ def run(args) -> int:
     if c == "sensitivity":
         from .sensitivity import sensitivity_stage
 
-        if args.workers < 1:
-            raise InputError(f"--workers must be at least 1, got {args.workers}")
-        summ = sensitivity_stage(args.trials, args.out, args.summary,
-                                 load_params(args.params), workers=args.workers)
+        from .parallel import compute_options
+
+        params = load_params(args.params)
+        workers = compute_options(params)["workers"] if args.workers is None else args.workers
+        if workers < 0:
+            raise InputError(f"--workers must be at least 0, got {workers}")
+        summ = sensitivity_stage(args.trials, args.out, args.summary, params,
+                                 workers=workers)
         label = " (SYNTHETIC)" if summ["synthetic"] else ""
         lines = [f"{summ['trials']} trials{label}, {summ['settings']} settings: fatigue effect "
                  f"(p < {summ['alpha']:g}, after > before) in {summ['fatigue_survives']}"]
