@@ -346,8 +346,7 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
             iters.append(res.iterations)
             times.append(spent / len(keep))
             used.append(size)
-            objective += _power(res.x[k - lo][pos["alpha"]], problem.setup.mass_kg,
-                                problem.cost)
+            objective += problem.nlp.evaluate(res.x[k - lo], params[k])[0]   # eq. 5.18
         t = keep[-1] + 1
         bar.update(len(keep))
         # multipliers of the next window (h steps from t): this window's, shifted
@@ -357,14 +356,6 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
                    np.vstack([res.lam_x[1:], res.lam_x[-1:]]))
     return CycleSolution("per-step", np.array(xs), status, np.array(iters),
                          np.array(times), objective, look_ahead=np.array(used))
-
-
-def _power(alpha, mass, cost: CostParameters) -> float:
-    """Eq. 5.18 in NumPy: metabolic power of one step, W."""
-    a = np.asarray(alpha, float)
-    return float(np.sum(np.asarray(mass) * (cost.sin_coefficient * np.sin(a * np.pi / 2)
-                                            + cost.cos_coefficient
-                                            * (1 - np.cos(a * np.pi / 2)))))
 
 
 def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
