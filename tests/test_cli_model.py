@@ -67,10 +67,17 @@ def test_muscle_forces_json_contract_on_a_short_cycle(cli, tmp_path):
     assert res.returncode == 0, res.stderr
     angles = tmp_path / "cycles" / "sub1_angles.csv"
     assert "SYNTHETIC" in angles.read_text().splitlines()[0] or "synthetic" in angles.read_text()
-    res = cli("muscle-forces", "--subject", "1", "--angles", angles, "--steps", "6",
-              "--out", tmp_path / "s1.nc", "--json")
-    assert res.returncode == 0, res.stderr
-    out = json.loads(res.stdout)
+    runs = []
+    for k in (1, 2):                    # the files are the same for the same inputs
+        res = cli("muscle-forces", "--subject", "1", "--angles", angles, "--steps", "6",
+                  "--out", tmp_path / f"s{k}.nc", "--summary", tmp_path / f"s{k}.json",
+                  "--json")
+        assert res.returncode == 0, res.stderr
+        runs.append(json.loads(res.stdout))
+    assert (tmp_path / "s1.nc").read_bytes() == (tmp_path / "s2.nc").read_bytes()
+    assert (tmp_path / "s1.json").read_bytes() == (tmp_path / "s2.json").read_bytes()
+    assert "solve_time_s" not in json.loads((tmp_path / "s1.json").read_text())
+    out = runs[0]
     for key in ("max_compression_N", "max_shear_N", "max_activation", "steps", "failed_steps",
                 "max_eom_residual", "solve_time_s"):
         assert key in out

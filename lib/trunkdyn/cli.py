@@ -394,7 +394,7 @@ def run(args) -> int:
         # (measured: 12 s of 28 s for a cycle). One thread unless the user says otherwise.
         os.environ.setdefault("OMP_NUM_THREADS", "1")
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-        from .pipeline_model import muscle_forces, write_netcdf
+        from .pipeline_model import TIMING_KEYS, muscle_forces, write_netcdf
 
         if args.steps is not None and args.steps < 2:
             raise InputError(f"--steps must be at least 2, got {args.steps}")
@@ -402,8 +402,9 @@ def run(args) -> int:
                                  angles=args.angles, n_steps=args.steps)
         if args.out:
             write_netcdf(ds, args.out)
-        if args.summary:
-            write_text_atomic(args.summary, json.dumps(summ, indent=2) + "\n")
+        if args.summary:                # the same for the same inputs: no timings
+            record = {k: v for k, v in summ.items() if k not in TIMING_KEYS}
+            write_text_atomic(args.summary, json.dumps(record, indent=2) + "\n")
         text = (f"subject {summ['subject']} ({summ['scheme']}, {summ['steps']} steps"
                 f"{', SYNTHETIC kinematics' if summ['synthetic'] else ''}): max compression "
                 f"{summ['max_compression_N']:.1f} N, max shear {summ['max_shear_N']:.1f} N, "

@@ -149,18 +149,23 @@ def muscle_forces(subject: int, params: dict | None = None, *, scheme: str | Non
         sol = sc.solve_simultaneous(problem, kin)
     solve_s = time.perf_counter() - t0
     ds = sc.to_dataset(problem, sol, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
-    ds.attrs["build_time_s"] = build_s
     ds.attrs["rest_posture"] = opt["rest_posture"][subject - 1]
-    ds.attrs["solve_time_s"] = solve_s
     peak = None
     if measure_memory:
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    return ds, summary(ds, failed_steps=[], peak_python_bytes=peak)
+    return ds, summary(ds, failed_steps=[], peak_python_bytes=peak,
+                       timings={"solve_time_s": solve_s, "build_time_s": build_s})
 
 
-def summary(ds, failed_steps=(), peak_python_bytes=None) -> dict:
-    """The JSON summary of a muscle-force Dataset (keys fixed by the CLI contract)."""
+#: Keys of the summary that depend on the machine, not on the inputs: printed by the
+#: command line, kept out of the files (which are the same for the same inputs).
+TIMING_KEYS = ("solve_time_s", "build_time_s", "peak_python_MiB")
+
+
+def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
+    """The JSON summary of a muscle-force Dataset (keys fixed by the CLI contract);
+    ``timings`` (seconds, :data:`TIMING_KEYS`) are added when given."""
     groups = [str(g) for g in ds["group"].values]
     out = {
         "subject": int(ds.attrs["subject"]),
@@ -173,11 +178,10 @@ def summary(ds, failed_steps=(), peak_python_bytes=None) -> dict:
         "steps": int(ds.sizes["time"]),
         "failed_steps": list(failed_steps),
         "max_eom_residual": float(ds.attrs["max_eom_residual"]),
-        "solve_time_s": float(ds.attrs["solve_time_s"]),
-        "build_time_s": float(ds.attrs["build_time_s"]),
         "objective_W": float(ds.attrs["objective_W"]),
         "ipopt_status": ds.attrs["ipopt_status"],
     }
+    out.update({k: float(v) for k, v in (timings or {}).items()})
     if peak_python_bytes is not None:
         out["peak_python_MiB"] = peak_python_bytes / 2 ** 20
     return out

@@ -478,7 +478,6 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
             "disc_moment_N_m": (("time", "disc"), ev["discs"][:, :, 2]),
             "eom_residual": (("time", "dof"), ev["residual"]),
             "iterations": (("time",), solution.iterations),
-            "solve_time_s": (("time",), solution.solve_s),
             "look_ahead_steps": (("time",), solution.look_ahead if solution.look_ahead
                                  is not None else np.ones(len(solution.solve_s), int)),
             "f_max_N": (("muscle",), fmax),
