@@ -356,16 +356,12 @@ class CycleNLP:
     def __init__(self, step: CasadiNLP, links, n_steps: int, options: dict | None = None):
         import casadi as ca
 
-        def mapped(fn):
-            return fn.map(n_steps)
-
-        Sym = ca.MX
         self.step = step
         n_p = len(step.params)
         nx = len(step.variables)
         self.n_steps, self.nx, self.n_p = n_steps, nx, n_p
-        X = Sym.sym("X", nx, n_steps)
-        P = Sym.sym("P", n_p, n_steps)
+        X = ca.MX.sym("X", nx, n_steps)
+        P = ca.MX.sym("P", n_p, n_steps)
         p_idx, x_idx = (np.concatenate([np.asarray(a, int) for a in part])
                         for part in zip(*links))
         sel = ca.DM.zeros(n_p, 1)
@@ -373,11 +369,11 @@ class CycleNLP:
         cols = [P[:, 0]]
         for t in range(1, n_steps):
             # replace the linked parameters by the previous step's variables
-            prev = Sym.zeros(n_p, 1)
+            prev = ca.MX.zeros(n_p, 1)
             prev[p_idx.tolist()] = X[x_idx.tolist(), t - 1]
             cols.append((1 - sel) * P[:, t] + prev)
         Pm = ca.horzcat(*cols)
-        fmap = mapped(step.function)
+        fmap = step.function.map(n_steps)
         f, g = fmap(X, Pm)
         opts = dict(step.options)
         opts.update(options or {})
@@ -385,30 +381,30 @@ class CycleNLP:
         # The Hessian of the chain's Lagrangian is block-diagonal: the previous-state
         # parameters enter only the linear Newmark constraints. Give Ipopt the per-step
         # symbolic Hessians, mapped, instead of differentiating the mapped graph twice.
-        lam_f = Sym.sym("lam_f")
-        lam_g = Sym.sym("lam_g", step.function.size1_out(1), n_steps)
-        blocks = mapped(step.hessian_function())(X, Pm, ca.repmat(lam_f, 1, n_steps),
+        lam_f = ca.MX.sym("lam_f")
+        lam_g = ca.MX.sym("lam_g", step.function.size1_out(1), n_steps)
+        blocks = step.hessian_function().map(n_steps)(X, Pm, ca.repmat(lam_f, 1, n_steps),
                                                       lam_g)
         hess = ca.diagcat(*ca.horzsplit(blocks, nx))
         opts["hess_lag"] = ca.Function("nlp_hess_l", [xs, ps, lam_f, ca.vec(lam_g)], [hess])
         # Likewise the constraint Jacobian is block-bidiagonal: ∂g_t/∂x_t, and ∂g_t/∂x_{t−1}
         # through the linked parameters.
         jx, jp = step.jacobian_functions()
-        jx_blocks = ca.horzsplit(mapped(jx)(X, Pm), nx)
-        jp_blocks = ca.horzsplit(mapped(jp)(X, Pm), n_p)
+        jx_blocks = ca.horzsplit(jx.map(n_steps)(X, Pm), nx)
+        jp_blocks = ca.horzsplit(jp.map(n_steps)(X, Pm), n_p)
         ng = step.function.size1_out(1)
         link = ca.DM.zeros(n_p, nx)           # parameter k of step t ← variable j of t−1
         for k, j in zip(p_idx, x_idx):
             link[int(k), int(j)] = 1.0
         rows = []
         for t in range(n_steps):
-            row = [Sym(ng, nx) for _ in range(n_steps)]
+            row = [ca.MX(ng, nx) for _ in range(n_steps)]
             row[t] = jx_blocks[t]
             if t > 0:
                 row[t - 1] = ca.mtimes(jp_blocks[t], link)
             rows.append(row)
         opts["jac_g"] = ca.Function("nlp_jac_g", [xs, ps], [ca.vec(g), ca.blockcat(rows)])
-        gf = mapped(step.gradient_function())(X, Pm)
+        gf = step.gradient_function().map(n_steps)(X, Pm)
         opts["grad_f"] = ca.Function("nlp_grad_f", [xs, ps], [ca.sum2(f), ca.vec(gf)])
         # vec(X) and vec(g) run step by step, as the (n_steps, ·) arrays do row by row
         self.solver = ca.nlpsol("trunkdyn_cycle", "ipopt",
