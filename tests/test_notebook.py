@@ -145,6 +145,54 @@ def test_unknown_parameter_is_an_error(tmp_path):
     assert not (tmp_path / "o.ipynb").exists()
 
 
+def test_a_stuck_cell_is_stopped_with_an_error(tmp_path, capfd):
+    """A cell that outlives the cell time limit is run again once with a fresh kernel, then
+    ends the run with an error naming the notebook and the time-out, and writes nothing
+    (rather than waiting for ever)."""
+    src = _write(tmp_path / "stuck.ipynb", [new_code_cell("x = 1"),
+                                            new_code_cell("import time\ntime.sleep(60)")])
+    out = tmp_path / "out"
+    with pytest.raises(InputError) as err:
+        run_notebook(src, out / "stuck.ipynb", out / "stuck.html", cell_timeout_s=3)
+    assert "stuck.ipynb" in str(err.value) and "CellTimeoutError" in str(err.value)
+    assert "after 2 attempts" in str(err.value)
+    assert "attempt 2 of 2" in capfd.readouterr().err
+    assert not out.exists() or not any(out.iterdir())
+    with pytest.raises(InputError, match="cell time limit"):
+        run_notebook(src, out / "stuck.ipynb", cell_timeout_s=0)
+
+
+def test_a_run_stuck_once_succeeds_on_the_retry(tmp_path):
+    """The first kernel hangs in the cell (a marker file tells the second run); the retry's
+    fresh kernel runs every cell and the outputs are those of a clean run."""
+    marker = tmp_path / "first-attempt"
+    src = _write(tmp_path / "flaky.ipynb", [new_code_cell(
+        "import pathlib, time\n"
+        f"m = pathlib.Path({str(marker)!r})\n"
+        "if not m.exists():\n    m.touch()\n    time.sleep(60)\n"
+        "print('done')")])
+    nb = run_notebook(src, tmp_path / "o.ipynb", cell_timeout_s=3)
+    assert "done" in notebook_outputs(nb)[0] and marker.exists()
+    with pytest.raises(InputError, match=r"after 1 attempt\)"):
+        marker.unlink()
+        run_notebook(src, tmp_path / "o2.ipynb", cell_timeout_s=3, retries_if_stuck=0)
+
+
+def test_batch_kernel_builds_no_widgets(tmp_path):
+    """The batch kernel runs with TRUNKDYN_WIDGETS=0: explore.widgets_enabled() is False
+    there (so notebooks 03 and 06 open no widget comms) and True in a plain session."""
+    from trunkdyn import explore
+
+    src = _write(tmp_path / "w.ipynb", [new_code_cell(
+        "from trunkdyn import explore\nprint('widgets', explore.widgets_enabled())")])
+    nb = run_notebook(src, tmp_path / "o.ipynb")
+    text, _ = notebook_outputs(nb)
+    assert "widgets False" in text
+    assert explore.widgets_enabled({}) is True
+    assert explore.widgets_enabled({"TRUNKDYN_WIDGETS": "0"}) is False
+    assert explore.widgets_enabled({"TRUNKDYN_WIDGETS": "1"}) is True
+
+
 
 def test_notebook_02_reduced(tmp_path):
     """Chapter 2's Lorenz example on a short series (the full run is marked slow)."""

@@ -108,12 +108,42 @@ def _dvc_repo(tmp_path: Path, edit) -> tuple:
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     env = dict(os.environ, PATH=str(dvc.parent) + os.pathsep + os.environ.get("PATH", ""))
     env.pop("TRUNKDYN_SCHEDULER", None)
-    run = lambda *a: subprocess.run(a, cwd=repo, env=env, capture_output=True, text=True,  # noqa: E731
-                                    timeout=1800)
+    run = lambda *a: _run_bounded(a, repo, env)  # noqa: E731
     for cmd in (["git", "init", "-q"], ["git", "add", "-A"],
                 ["git", "-c", "user.name=t", "-c", "user.email=t@t", "commit", "-qm", "t"]):
         assert run(*cmd).returncode == 0
     return repo, dvc, env, run
+
+
+#: Longest a command of the pipeline tests may run, s (a reduced `dvc repro` takes 3-5 min).
+COMMAND_TIMEOUT_S = 1200
+
+
+def _run_bounded(args, cwd: Path, env: dict, timeout: float = COMMAND_TIMEOUT_S):
+    """Run ``args`` in its own session with its output in files (so a process left behind
+    cannot keep a pipe open); past ``timeout`` fail with the processes still running and
+    the end of the output, after killing them."""
+    import signal
+    import tempfile
+
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(args, cwd=cwd, env=env, stdout=out, stderr=err, text=True,
+                                start_new_session=True)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            ps = subprocess.run(["ps", "-o", "pid,ppid,etimes,args", "-s", str(proc.pid)],
+                                capture_output=True, text=True).stdout
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+            out.seek(0)
+            err.seek(0)
+            pytest.fail(f"{' '.join(map(str, args))} did not finish in {timeout} s\n"
+                        f"still running:\n{ps}\nend of stdout:\n{out.read()[-3000:]}\n"
+                        f"end of stderr:\n{err.read()[-3000:]}")
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(args, proc.returncode, out.read(), err.read())
 
 
 def _output_files(repo: Path) -> list[Path]:

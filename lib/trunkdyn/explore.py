@@ -23,8 +23,8 @@ from . import stability as st
 from .errors import InputError, SolverError
 
 __all__ = ["DivergenceView", "divergence_view", "trial_series", "plot_divergence",
-           "StepView", "STEP_OVERRIDES", "resolve_step", "stored_step", "step_power", "plot_step", "show_widgets",
-           "WIDGETS_NOTE"]
+           "StepView", "STEP_OVERRIDES", "resolve_step", "stored_step", "step_power", "plot_step",
+           "show_widgets", "widgets_enabled", "ENV_WIDGETS", "WIDGETS_NOTE"]
 
 
 class DivergenceView(NamedTuple):
@@ -346,6 +346,25 @@ def plot_step(axes, view: StepView, *, reference: StepView | None = None,
 #: What an executed notebook (papermill, HTML) shows in place of the widgets.
 WIDGETS_NOTE = ("[interactive controls: run this notebook in JupyterLab to use them; the "
                 "figure above is the static rendering at the default values]")
+
+
+#: Environment variable that turns the notebooks' widgets off ("0"); the batch execution
+#: of the notebooks (:func:`trunkdyn.notebook.run_notebook`) sets it for its kernel.
+ENV_WIDGETS = "TRUNKDYN_WIDGETS"
+
+
+def widgets_enabled(environ=None) -> bool:
+    """Whether the notebooks should build their ipywidgets controls.
+
+    True unless ``TRUNKDYN_WIDGETS`` is ``0`` in ``environ`` (default ``os.environ``), as it
+    is in the kernel of a batch execution (papermill, ``trunkdyn notebook``, ``dvc
+    repro``): no frontend shows widgets there, so the notebooks draw their static
+    rendering and print :data:`WIDGETS_NOTE` instead of opening widget comms.
+    """
+    import os
+
+    env = os.environ if environ is None else environ
+    return env.get(ENV_WIDGETS, "1").strip() != "0"
 
 
 def show_widgets(widget, note: str = WIDGETS_NOTE) -> None:

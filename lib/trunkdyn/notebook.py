@@ -14,6 +14,16 @@ depends on the run (Agg rendering is deterministic). The kernel is started with
 ``MPLBACKEND=Agg`` and ``PYTHONHASHSEED=0`` as well, so notebooks that do not call
 :func:`setup_figures` still never open a GUI and iterate over sets in a fixed order.
 
+Widgets. The kernel is also started with ``TRUNKDYN_WIDGETS=0``: the notebooks then build
+no ipywidgets controls (:func:`trunkdyn.explore.widgets_enabled`) and show their static
+rendering only. No widget frontend runs during a batch execution, and widget comm
+traffic is a known cause of cells that never finish under nbclient
+(jupyter/nbclient#312).
+
+Time limits. A kernel that does not start within :data:`START_TIMEOUT_S` or a cell that
+runs longer than :data:`CELL_TIMEOUT_S` stops the execution with an error naming the
+notebook, instead of waiting for ever.
+
 HTML. nbconvert's ``lab`` template, with the blocks that load require.js, MathJax,
 mermaid.js and the widget manager from a CDN left out: the page loads no script from the
 network (equations stay as their LaTeX source). Images are embedded as data URIs.
@@ -25,6 +35,7 @@ import contextlib
 import copy
 import io
 import os
+import sys
 from pathlib import Path
 from typing import Iterator
 
@@ -32,7 +43,8 @@ from .errors import InputError
 from .io.atomic import atomic_path
 
 __all__ = ["run_notebook", "strip_volatile", "to_html", "setup_figures", "show_figure",
-           "figure_png", "SVG_HASHSALT", "FIGURE_DPI", "KERNEL_ENV"]
+           "figure_png", "SVG_HASHSALT", "FIGURE_DPI", "KERNEL_ENV", "CELL_TIMEOUT_S",
+           "START_TIMEOUT_S"]
 
 #: Salt of the ids matplotlib writes into SVG files (random per process otherwise).
 SVG_HASHSALT = "trunkdyn"
@@ -40,7 +52,13 @@ SVG_HASHSALT = "trunkdyn"
 FIGURE_DPI = 100
 
 #: Environment of the kernel process during :func:`run_notebook`.
-KERNEL_ENV = {"MPLBACKEND": "Agg", "PYTHONHASHSEED": "0"}
+KERNEL_ENV = {"MPLBACKEND": "Agg", "PYTHONHASHSEED": "0", "TRUNKDYN_WIDGETS": "0"}
+#: Longest a cell may run, s (trunkdyn choice: the slowest cell of the study, the re-solved
+#: muscle-force step of notebook 06, takes a few seconds; a cell still running after this
+#: is taken to be stuck).
+CELL_TIMEOUT_S = 600
+#: Longest the kernel may take to start and answer, s (trunkdyn choice).
+START_TIMEOUT_S = 120
 
 #: papermill entries of the notebook metadata that change from run to run.
 _NB_VOLATILE = ("start_time", "end_time", "duration", "environment_variables", "version")
@@ -215,7 +233,12 @@ def _first_line(source: str) -> str:
     return ""
 
 
-def _execute(nb, name: str, parameters: dict | None, cwd, kernel_name: str):
+class _StuckCell(InputError):
+    """A cell ran past the time limit (a stuck kernel or a cell that is too slow)."""
+
+
+def _execute(nb, name: str, parameters: dict | None, cwd, kernel_name: str,
+             cell_timeout_s: float):
     import papermill
     from jupyter_client.kernelspec import NoSuchKernel
     from nbclient.exceptions import CellTimeoutError, DeadKernelError
@@ -226,7 +249,8 @@ def _execute(nb, name: str, parameters: dict | None, cwd, kernel_name: str):
             return papermill.execute_notebook(
                 nb, None, parameters=parameters or None, kernel_name=kernel_name,
                 cwd=None if cwd is None else str(cwd), progress_bar=False, log_output=False,
-                request_save_on_cell_execute=False)
+                request_save_on_cell_execute=False, execution_timeout=cell_timeout_s,
+                start_timeout=START_TIMEOUT_S)
     except PapermillExecutionError as exc:
         cell = exc.cell_index + 1
         first = _first_line(exc.source or "")
@@ -237,14 +261,22 @@ def _execute(nb, name: str, parameters: dict | None, cwd, kernel_name: str):
         raise InputError(f"no Jupyter kernel named {kernel_name!r}; install ipykernel in "
                          "this environment (python -m ipykernel install --sys-prefix)",
                          source=name) from None
-    except (DeadKernelError, CellTimeoutError) as exc:
-        raise InputError(f"execution stopped: {type(exc).__name__}: {exc}", source=name) from None
+    except CellTimeoutError as exc:
+        raise _StuckCell(f"execution stopped: CellTimeoutError: {exc}", source=name) from None
+    except DeadKernelError as exc:
+        raise InputError(f"execution stopped: DeadKernelError: {exc}", source=name) from None
+    except (RuntimeError, TimeoutError) as exc:
+        if "kernel" not in str(exc).lower():           # not jupyter_client's start timeout
+            raise
+        raise InputError(f"the Jupyter kernel did not start within {START_TIMEOUT_S} s: "
+                         f"{exc}", source=name) from None
     except PapermillException as exc:
         raise InputError(f"could not be executed: {exc}", source=name) from None
 
 
 def run_notebook(src, out_ipynb, out_html=None, parameters: dict | None = None, cwd=None,
-                 kernel_name: str = "python3"):
+                 kernel_name: str = "python3", cell_timeout_s: float = CELL_TIMEOUT_S,
+                 retries_if_stuck: int = 1):
     """Execute a notebook with papermill and write it (and its HTML) reproducibly.
 
     Parameters
@@ -265,6 +297,14 @@ def run_notebook(src, out_ipynb, out_html=None, parameters: dict | None = None, 
     kernel_name : str
         Jupyter kernel (default ``python3``: ipykernel of the running interpreter, as the
         kernelspec's ``python`` is resolved to ``sys.executable``).
+    cell_timeout_s : float
+        Longest a cell may run, s (default :data:`CELL_TIMEOUT_S`); a cell still running
+        then stops the execution.
+    retries_if_stuck : int
+        How many times a run stopped by the cell time limit is started again, from the
+        first cell with a fresh kernel (default 1; a note goes to standard error). The
+        outputs are the same whichever attempt succeeds; this covers kernels that stop
+        answering, an intermittent fault of the Jupyter stack (jupyter/nbclient#312).
 
     Returns
     -------
@@ -290,7 +330,23 @@ def run_notebook(src, out_ipynb, out_html=None, parameters: dict | None = None, 
     parameters = dict(parameters or {})
     if parameters:
         _check_parameters(nb, parameters, name)
-    nb = _execute(nb, name, parameters, cwd, kernel_name)
+    if not cell_timeout_s > 0:
+        raise InputError(f"cell time limit must be a positive number of seconds, got "
+                         f"{cell_timeout_s!r}", source=name)
+    attempts = 1 + max(0, int(retries_if_stuck))
+    for attempt in range(1, attempts + 1):
+        try:
+            executed = _execute(copy.deepcopy(nb), name, parameters, cwd, kernel_name,
+                                cell_timeout_s)
+            break
+        except _StuckCell as exc:
+            if attempt == attempts:
+                raise InputError(f"{exc.problem} (after {attempts} attempt"
+                                 f"{'s' if attempts > 1 else ''})",
+                                 source=name) from None
+            print(f"{name}: {exc.problem}; starting again with a fresh kernel "
+                  f"(attempt {attempt + 1} of {attempts})", file=sys.stderr)
+    nb = executed
     strip_volatile(nb, input_path=str(src), output_path=out_ipynb.name)
     text = nbformat.writes(nb)
     if not text.endswith("\n"):
