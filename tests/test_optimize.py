@@ -147,6 +147,38 @@ def test_per_step_scheme_and_warm_start(problem):
     assert ds.attrs["max_eom_residual"] < 1e-6
 
 
+def test_chain_derivatives_equal_automatic_ones(problem):
+    """CycleNLP assembles the chain's Jacobian and Hessian from per-step blocks; at a
+    random point they equal CasADi's own derivatives of the chained graph, and the
+    Jacobian has the automatic one's sparsity (a dense link block once padded it with
+    structural zeros that MUMPS factorised)."""
+    import casadi as ca
+
+    prob, kin = problem
+    n = 3
+    cyc = sc._chain(prob, n, dict(sc.CYCLE_OPTIONS))
+    th, thd, thdd = sc._kinematics(kin)
+    P = np.array([sc._params(prob, th[t], thd[t], thdd[t]) for t in range(n)]).ravel()
+    rng = np.random.default_rng(7)
+    x0 = sc.initial_guess(prob, kin.isel(time=slice(0, n)))
+    X = (x0 * (1 + 0.05 * rng.standard_normal(x0.shape))).ravel()
+    lam = rng.standard_normal(n * prob.nlp.function.size1_out(1))
+    solver = cyc.solver
+    jac = solver.get_function("nlp_jac_g")(X, P)[1]
+    hess = solver.get_function("nlp_hess_l")(X, P, 0.7, lam)
+    # the reference: differentiate the chained (x, p) → g, f graph as a whole
+    xs, ps = ca.MX.sym("x", X.size), ca.MX.sym("p", P.size)
+    f_sym = solver.get_function("nlp_f")(xs, ps)
+    g_sym = solver.get_function("nlp_g")(xs, ps)
+    ref_jac = ca.Function("j", [xs, ps], [ca.jacobian(g_sym, xs)])(X, P)
+    lag = 0.7 * f_sym + ca.dot(ca.DM(lam), g_sym)
+    ref_hess = ca.Function("h", [xs, ps], [ca.triu(ca.hessian(lag, xs)[0])])(X, P)
+    assert np.allclose(np.asarray(jac), np.asarray(ref_jac), rtol=1e-9, atol=1e-9)
+    assert np.allclose(np.asarray(hess), np.asarray(ref_hess), rtol=1e-9, atol=1e-7)
+    # same structure as the automatic Jacobian: no structural zeros
+    assert jac.sparsity() == ref_jac.sparsity()
+
+
 def test_per_step_look_ahead(problem):
     """The look-ahead per-step scheme: with a window as long as the cycle it is the
     simultaneous problem (same optimum); with a shorter window every step is solved,

@@ -258,6 +258,25 @@ class CasadiNLP:
                          ca.Function("jac_p", [x, p], [ca.jacobian(g, p)]))
         return self._jac
 
+    def linked_jacobian_function(self, p_idx, x_idx):
+        """(x, p) → (∂g/∂x, ∂g/∂x_prev) for a step whose parameters ``p_idx`` are the
+        previous step's variables ``x_idx``: one symbolic Jacobian of g with respect to x
+        and those parameters (sharing their sub-expressions), the second block placed in
+        the columns of the variables it is linked to (sparse)."""
+        import casadi as ca
+
+        key = (tuple(int(k) for k in p_idx), tuple(int(j) for j in x_idx))
+        cache = self.__dict__.setdefault("_linked_jac", {})
+        if key not in cache:
+            x, p, g = (self._nlp[k] for k in ("x", "p", "g"))
+            nx = x.size1()
+            jac = ca.jacobian(g, ca.vertcat(x, p[list(key[0])]))
+            link = ca.DM(ca.Sparsity.triplet(len(key[0]), nx, list(range(len(key[0]))),
+                                             list(key[1])), 1.0)
+            cache[key] = ca.Function("jac_linked", [x, p],
+                                     [jac[:, :nx], ca.mtimes(jac[:, nx:], link)])
+        return cache[key]
+
     # -- indices -------------------------------------------------------------------------
     def var_positions(self, component) -> np.ndarray:
         """Positions in x of the data of an (indexed) Pyomo Var, in index order."""
@@ -389,19 +408,19 @@ class CycleNLP:
         opts["hess_lag"] = ca.Function("nlp_hess_l", [xs, ps, lam_f, ca.vec(lam_g)], [hess])
         # Likewise the constraint Jacobian is block-bidiagonal: ∂g_t/∂x_t, and ∂g_t/∂x_{t−1}
         # through the linked parameters.
-        jx, jp = step.jacobian_functions()
-        jx_blocks = ca.horzsplit(jx.map(n_steps)(X, Pm), nx)
-        jp_blocks = ca.horzsplit(jp.map(n_steps)(X, Pm), n_p)
+        # Both blocks come from one per-step symbolic Jacobian, sparse: a dense selection
+        # matrix, even of zeros, would make every ∂g_t/∂x_{t−1} block structurally dense
+        # (4.9× the Jacobian's nonzeros, all factorised by MUMPS).
+        jac = step.linked_jacobian_function(p_idx, x_idx).map(n_steps)
+        jx_all, jprev_all = jac(X, Pm)
+        jx_blocks, jprev_blocks = ca.horzsplit(jx_all, nx), ca.horzsplit(jprev_all, nx)
         ng = step.function.size1_out(1)
-        link = ca.DM.zeros(n_p, nx)           # parameter k of step t ← variable j of t−1
-        for k, j in zip(p_idx, x_idx):
-            link[int(k), int(j)] = 1.0
         rows = []
         for t in range(n_steps):
             row = [ca.MX(ng, nx) for _ in range(n_steps)]
             row[t] = jx_blocks[t]
             if t > 0:
-                row[t - 1] = ca.mtimes(jp_blocks[t], link)
+                row[t - 1] = jprev_blocks[t]
             rows.append(row)
         opts["jac_g"] = ca.Function("nlp_jac_g", [xs, ps], [ca.vec(g), ca.blockcat(rows)])
         gf = step.gradient_function().map(n_steps)(X, Pm)
