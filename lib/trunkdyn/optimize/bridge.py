@@ -239,6 +239,24 @@ class CasadiNLP:
                                      [ca.triu(ca.hessian(lag, x)[0])])
         return self._hess
 
+    def objective_function(self):
+        """(x, p) → (f, ∂f/∂x): the objective alone, without the constraints' graph."""
+        import casadi as ca
+
+        if getattr(self, "_obj", None) is None:
+            x, p, f = (self._nlp[k] for k in ("x", "p", "f"))
+            self._obj = ca.Function("objective", [x, p], [f, ca.gradient(f, x)])
+        return self._obj
+
+    def constraint_function(self):
+        """(x, p) → g: the constraint bodies alone."""
+        import casadi as ca
+
+        if getattr(self, "_con", None) is None:
+            x, p, g = (self._nlp[k] for k in ("x", "p", "g"))
+            self._con = ca.Function("constraints", [x, p], [g])
+        return self._con
+
     def gradient_function(self):
         """(x, p) → ∂f/∂x (symbolic; the objective does not depend on linked parameters)."""
         import casadi as ca
@@ -259,10 +277,10 @@ class CasadiNLP:
         return self._jac
 
     def linked_jacobian_function(self, p_idx, x_idx):
-        """(x, p) → (∂g/∂x, ∂g/∂x_prev) for a step whose parameters ``p_idx`` are the
-        previous step's variables ``x_idx``: one symbolic Jacobian of g with respect to x
-        and those parameters (sharing their sub-expressions), the second block placed in
-        the columns of the variables it is linked to (sparse)."""
+        """(x, p) → (g, ∂g/∂x, ∂g/∂x_prev) for a step whose parameters ``p_idx`` are the
+        previous step's variables ``x_idx``: g and one symbolic Jacobian of g with respect
+        to x and those parameters (sharing their sub-expressions), the last block placed
+        in the columns of the variables it is linked to (sparse)."""
         import casadi as ca
 
         key = (tuple(int(k) for k in p_idx), tuple(int(j) for j in x_idx))
@@ -274,7 +292,7 @@ class CasadiNLP:
             link = ca.DM(ca.Sparsity.triplet(len(key[0]), nx, list(range(len(key[0]))),
                                              list(key[1])), 1.0)
             cache[key] = ca.Function("jac_linked", [x, p],
-                                     [jac[:, :nx], ca.mtimes(jac[:, nx:], link)])
+                                     [g, jac[:, :nx], ca.mtimes(jac[:, nx:], link)])
         return cache[key]
 
     # -- indices -------------------------------------------------------------------------
@@ -392,8 +410,11 @@ class CycleNLP:
             prev[p_idx.tolist()] = X[x_idx.tolist(), t - 1]
             cols.append((1 - sel) * P[:, t] + prev)
         Pm = ca.horzcat(*cols)
-        fmap = step.function.map(n_steps)
-        f, g = fmap(X, Pm)
+        # The objective (activations only) and the constraints as separate mapped
+        # functions: evaluating the objective or its gradient does not run the equations
+        # of motion.
+        f, gf = step.objective_function().map(n_steps)(X, Pm)
+        g = step.constraint_function().map(n_steps)(X, Pm)
         opts = dict(step.options)
         opts.update(options or {})
         xs, ps = ca.vec(X), ca.vec(P)
@@ -412,7 +433,7 @@ class CycleNLP:
         # matrix, even of zeros, would make every ∂g_t/∂x_{t−1} block structurally dense
         # (4.9× the Jacobian's nonzeros, all factorised by MUMPS).
         jac = step.linked_jacobian_function(p_idx, x_idx).map(n_steps)
-        jx_all, jprev_all = jac(X, Pm)
+        g_j, jx_all, jprev_all = jac(X, Pm)
         jx_blocks, jprev_blocks = ca.horzsplit(jx_all, nx), ca.horzsplit(jprev_all, nx)
         ng = step.function.size1_out(1)
         rows = []
@@ -422,8 +443,7 @@ class CycleNLP:
             if t > 0:
                 row[t - 1] = jprev_blocks[t]
             rows.append(row)
-        opts["jac_g"] = ca.Function("nlp_jac_g", [xs, ps], [ca.vec(g), ca.blockcat(rows)])
-        gf = step.gradient_function().map(n_steps)(X, Pm)
+        opts["jac_g"] = ca.Function("nlp_jac_g", [xs, ps], [ca.vec(g_j), ca.blockcat(rows)])
         opts["grad_f"] = ca.Function("nlp_grad_f", [xs, ps], [ca.sum2(f), ca.vec(gf)])
         # vec(X) and vec(g) run step by step, as the (n_steps, ·) arrays do row by row
         self.solver = ca.nlpsol("trunkdyn_cycle", "ipopt",
