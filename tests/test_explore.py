@@ -113,3 +113,38 @@ def test_resolve_step_checks_its_input(tiny_muscle_results):
         explore.resolve_step(1, 1, r["params"], stored=r["nc"], k_axial_N_m=-1.0)
     with pytest.raises(InputError, match="8 steps"):
         explore.resolve_step(1, 1, stored=r["nc"])              # default params: 60 steps
+
+
+def test_divergence_controls_call_back_with_their_values(trial_nc):
+    """Notebook 03's controls start at the pipeline's settings and, when a control
+    changes, call the callback with every control's value (widgets work without a
+    frontend, so this runs as in JupyterLab)."""
+    tr = explore.trial_series(trial_nc)
+    calls = []
+    controls, box = explore.divergence_controls([trial_nc], trial_nc, tr,
+                                                lambda **kw: calls.append(kw))
+    assert {k: controls[k].value for k in ("dim", "delay", "theiler")} == \
+        {"dim": tr["dim"], "delay": tr["delay"], "theiler": tr["theiler"]}
+    assert calls and calls[-1]["path"] == trial_nc          # drawn once on display
+    controls["dim"].value = tr["dim"] + 1
+    assert calls[-1]["dim"] == tr["dim"] + 1 and calls[-1]["delay"] == tr["delay"]
+    assert tuple(calls[-1]["fit"]) == pytest.approx(tuple(tr["fit"]))
+    assert box.children[:5] == tuple(controls.values())
+
+
+def test_step_controls_start_at_the_parameters(tiny_muscle_results):
+    """Notebook 06's controls start at params.yaml's values, move stiffnesses within ×4,
+    call back with the overrides by name, and refuse a step outside the cycle."""
+    from trunkdyn.params import load_params
+
+    params = load_params(tiny_muscle_results["params_path"])
+    calls = []
+    controls, _ = explore.step_controls(8, 3, params, lambda **kw: calls.append(kw))
+    k = params["model"]["k_axial_N_m"]
+    assert controls["k_axial_N_m"].value == pytest.approx(k)
+    assert 10 ** controls["k_axial_N_m"].max == pytest.approx(4 * k)
+    controls["stiffness_gain"].value = 3.0
+    assert calls[-1]["stiffness_gain"] == 3.0 and calls[-1]["step"] == 3
+    assert set(calls[-1]) == {"step", *explore.STEP_OVERRIDES}
+    with pytest.raises(InputError, match="outside the cycle"):
+        explore.step_controls(8, 8, params, lambda **kw: None)

@@ -24,7 +24,8 @@ from .errors import InputError, SolverError
 
 __all__ = ["DivergenceView", "divergence_view", "trial_series", "plot_divergence",
            "StepView", "STEP_OVERRIDES", "resolve_step", "stored_step", "step_power", "plot_step",
-           "show_widgets", "widgets_enabled", "ENV_WIDGETS", "WIDGETS_NOTE"]
+           "show_widgets", "widgets_enabled", "ENV_WIDGETS", "WIDGETS_NOTE",
+           "divergence_controls", "step_controls"]
 
 
 class DivergenceView(NamedTuple):
@@ -375,3 +376,101 @@ def show_widgets(widget, note: str = WIDGETS_NOTE) -> None:
     data = dict(widget._repr_mimebundle_())
     data["text/plain"] = note
     display(data, raw=True)
+
+
+def _controls_box(controls: dict, callback):
+    """A column of ``controls`` above the output of ``callback(**values)``, redrawn when a
+    control is released (``continuous_update`` off: one solve per change, not per pixel)."""
+    import ipywidgets as widgets
+
+    for w in controls.values():
+        w.continuous_update = False
+        w.style.description_width = "initial"
+    return widgets.VBox([*controls.values(), widgets.interactive_output(callback, controls)])
+
+
+def divergence_controls(trial_files, default_file, settings: dict, callback):
+    """Notebook 03's controls: trial, n, Td, fit window and Theiler window.
+
+    Parameters
+    ----------
+    trial_files : list of path
+        Per-trial results to choose from.
+    default_file : path
+        The trial shown first.
+    settings : dict
+        Starting values and the fit window's range: ``dim``, ``delay`` (samples), ``fit``
+        ((start, end), s), ``theiler`` (samples) and ``horizon`` (s), as returned by
+        :func:`trial_series`.
+    callback : callable
+        ``callback(path, dim, delay, fit, theiler)``, called with the controls' values.
+
+    Returns
+    -------
+    (dict, ipywidgets.VBox)
+        The controls by the callback's argument names, and the box to display.
+    """
+    import ipywidgets as widgets
+
+    controls = {
+        "path": widgets.Dropdown(options=[(f"{f.parent.name} {f.stem}", f) for f in trial_files],
+                                 value=default_file, description="trial"),
+        "dim": widgets.IntSlider(value=settings["dim"], min=2, max=10, description="n"),
+        "delay": widgets.IntSlider(value=settings["delay"], min=1, max=120,
+                                   description="Td (samples)"),
+        "fit": widgets.FloatRangeSlider(value=tuple(settings["fit"]), min=0.0,
+                                        max=settings["horizon"], step=0.05,
+                                        description="fit (s)"),
+        "theiler": widgets.IntSlider(value=settings["theiler"], min=0, max=600,
+                                     description="Theiler"),
+    }
+    return controls, _controls_box(controls, callback)
+
+
+def step_controls(n_steps: int, step: int, params: dict, callback):
+    """Notebook 06's controls: time step, disc stiffnesses, muscle gains, cost coefficients.
+
+    Each of :data:`STEP_OVERRIDES` starts at its value in ``params`` (study parameters);
+    the stiffnesses move on a log scale within a factor of 4 either way.
+
+    Parameters
+    ----------
+    n_steps : int
+        Steps of the stored cycle; ``step`` is the first one shown.
+    params : dict
+        Study parameters (:func:`trunkdyn.params.load_params`).
+    callback : callable
+        ``callback(step, **overrides)``, called with the controls' values.
+
+    Returns
+    -------
+    (dict, ipywidgets.VBox)
+    """
+    import ipywidgets as widgets
+
+    if not 0 <= step < n_steps:
+        raise InputError(f"time step {step} is outside the cycle's 0-{n_steps - 1}")
+    value = {k: params[sec][key] for k, (sec, key, _u) in STEP_OVERRIDES.items()}
+
+    def log_slider(name, label):
+        v = value[name]
+        return widgets.FloatLogSlider(value=v, base=10, min=np.log10(v / 4),
+                                      max=np.log10(v * 4), description=label)
+
+    controls = {
+        "step": widgets.IntSlider(value=step, min=0, max=n_steps - 1, description="time step"),
+        "k_axial_N_m": log_slider("k_axial_N_m", "k axial (N/m)"),
+        "k_shear_N_m": log_slider("k_shear_N_m", "k shear (N/m)"),
+        "k_rot_N_m_rad": log_slider("k_rot_N_m_rad", "k rot (N·m/rad)"),
+        "stiffness_gain": widgets.FloatSlider(value=value["stiffness_gain"], min=0.0, max=30.0,
+                                              description="q (eq. 5.10)"),
+        "damping_gain_s": widgets.FloatSlider(value=value["damping_gain_s"], min=0.0, max=2.0,
+                                              step=0.05, description="c (s, eq. 5.10)"),
+        "cost_sin_coefficient": widgets.FloatSlider(value=value["cost_sin_coefficient"],
+                                                    min=0.0, max=80.0,
+                                                    description="cost sin (W/kg)"),
+        "cost_cos_coefficient": widgets.FloatSlider(value=value["cost_cos_coefficient"],
+                                                    min=0.0, max=120.0,
+                                                    description="cost cos (W/kg)"),
+    }
+    return controls, _controls_box(controls, callback)
