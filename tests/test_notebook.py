@@ -178,6 +178,20 @@ def test_a_run_stuck_once_succeeds_on_the_retry(tmp_path):
         run_notebook(src, tmp_path / "o2.ipynb", cell_timeout_s=3, retries_if_stuck=0)
 
 
+def test_a_warning_names_no_kernel_temporary_file(tmp_path):
+    """A warning from a cell names the cell's file, /tmp/ipykernel_<pid>/<hash>.py, which
+    differs per run: the saved notebook says <cell> instead, and two runs are identical."""
+    src = _write(tmp_path / "warn.ipynb", [new_code_cell(
+        "import warnings\nwarnings.warn('look here', UserWarning)")])
+    texts = []
+    for k in (1, 2):
+        run_notebook(src, tmp_path / f"run{k}" / "w.ipynb")
+        texts.append((tmp_path / f"run{k}" / "w.ipynb").read_text(encoding="utf-8"))
+    assert "UserWarning: look here" in texts[0] and "<cell>:2" in texts[0]
+    assert "ipykernel_" not in texts[0]
+    assert texts[0] == texts[1]
+
+
 def test_batch_kernel_builds_no_widgets(tmp_path):
     """The batch kernel runs with TRUNKDYN_WIDGETS=0: explore.widgets_enabled() is False
     there (so notebooks 03 and 06 open no widget comms) and True in a plain session."""

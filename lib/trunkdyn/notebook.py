@@ -35,6 +35,7 @@ import contextlib
 import copy
 import io
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Iterator
@@ -66,6 +67,9 @@ _NB_VOLATILE = ("start_time", "end_time", "duration", "environment_variables", "
 _CELL_VOLATILE = ("start_time", "end_time", "duration")
 #: Id of the cell papermill injects (it would otherwise get a random id).
 INJECTED_ID = "injected-parameters"
+#: The temporary file ipykernel names a cell by in warnings and tracebacks (its directory
+#: holds the kernel's process id).
+_KERNEL_CELL_FILE = re.compile(r"(?:[A-Za-z]:)?[^\s\"']*ipykernel_\d+[/\\]\d+\.py")
 #: Output mimetype of an ipywidgets view (its model id is random per run).
 _WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
@@ -170,7 +174,9 @@ def strip_volatile(nb, *, input_path: str | None = None, output_path: str | None
       ``metadata.execution`` (nbclient's timestamps);
     - the random id of the injected-parameters cell (set to ``injected-parameters``);
     - the ``application/vnd.jupyter.widget-view+json`` part of outputs (a random model id
-      of a widget whose state is not kept); their ``text/plain`` stays.
+      of a widget whose state is not kept); their ``text/plain`` stays;
+    - in stream outputs (e.g. a warning), the kernel's temporary file of a cell,
+      ``/tmp/ipykernel_<pid>/<hash>.py``, written as ``<cell>``.
 
     ``execution_count``, outputs, tags and everything else are kept, in their order.
     """
@@ -195,6 +201,10 @@ def strip_volatile(nb, *, input_path: str | None = None, output_path: str | None
             cell["id"] = INJECTED_ID
         for out in cell.get("outputs", []):
             out.get("data", {}).pop(_WIDGET_VIEW, None)
+            if out.get("output_type") == "stream":
+                text = out.get("text", "")
+                text = "".join(text) if isinstance(text, list) else str(text)
+                out["text"] = _KERNEL_CELL_FILE.sub("<cell>", text)
     return nb
 
 
