@@ -156,8 +156,9 @@ class CasadiNLP:
     ----------
     variables, params, constraints : lists of Pyomo component data, in NLP order.
     function : casadi.Function
-        (x, p) → (objective, constraint bodies): the whole translated model, which
-        :class:`CycleNLP` maps over time steps.
+        (x, p) → (objective, constraint bodies): the whole translated model (for
+        evaluation; :class:`CycleNLP` maps the separate :meth:`objective_function`,
+        :meth:`constraint_function` and derivative functions over time steps).
     """
 
     def __init__(self, model, options: dict | None = None):
