@@ -11,12 +11,14 @@ For one model subject (SYNTHETIC kinematics):
    imported by CasADi (rebuilt per solve), and the dissertation's penalty formulation by
    SciPy's SLSQP. Median time per step, the ratio to the CasADi translation, and each
    solution's largest EOM residual;
-5. peak resident memory of the process.
+5. the simultaneous scheme for each of ``--cycle-subjects`` (default all five model
+   subjects): time and iterations per subject;
+6. peak resident memory of the process.
 
 Usage::
 
     python benchmarks/bench_muscles.py [--subject 1] [--steps 60] [--slsqp-steps 3]
-        [--nl-steps 5] [--json out.json]
+        [--nl-steps 5] [--cycle-subjects 1,2,3,4,5] [--json out.json]
 
 Not a test: it prints ratios measured on this machine.
 """
@@ -38,6 +40,9 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=60)
     ap.add_argument("--slsqp-steps", type=int, default=3)
     ap.add_argument("--nl-steps", type=int, default=5)
+    ap.add_argument("--cycle-subjects", default="1,2,3,4,5",
+                    help="comma-separated subjects whose simultaneous cycle is timed "
+                         "(empty: none)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
 
@@ -155,6 +160,20 @@ def main(argv=None) -> int:
         print(f"per-step problems, SLSQP on the penalty of Appendix B: median "
               f"{np.median(sq_times):.1f} s/step ({out['slsqp_penalty']['ratio']:.0f}× slower), "
               f"EOM residual ≤ {max(sq_res):.1e}")
+    cycles = {}
+    for sid in [int(v) for v in args.cycle_subjects.split(",") if v.strip()]:
+        kin_s = kinematics(sid, params)
+        prob_s = sc.step_problem(setup_for(sid, params, kin_s), bounds=opt["bounds"],
+                                 cost=opt["cost"], dt=float(kin_s.attrs["step_s"]))
+        t0 = time.perf_counter()
+        sol = sc.solve_simultaneous(prob_s, kin_s)
+        cycles[str(sid)] = {"s": time.perf_counter() - t0,
+                            "iterations": int(sol.iterations[0]),
+                            "objective_W": float(sol.objective)}
+        print(f"simultaneous cycle, subject {sid}: {cycles[str(sid)]['s']:.1f} s, "
+              f"{cycles[str(sid)]['iterations']} iterations, Σ power {sol.objective:.2f} W")
+    if cycles:
+        out["simultaneous_by_subject"] = cycles
     out["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     print(f"peak resident memory {out['peak_rss_MiB']:.0f} MiB")
     if args.json:

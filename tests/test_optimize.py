@@ -53,7 +53,9 @@ def test_bridge_translates_and_solves_a_known_problem():
 
 def test_translated_eom_equal_the_numpy_equations(problem):
     """Pyomo (sympy CSE + global-origin muscle terms) → CasADi equals E(q, q̇, q̈) − Σα f Q̂
-    computed with NumPy from the library's own kinematics and eqs. 5.10–5.16."""
+    computed with NumPy from the library's own kinematics and eqs. 5.10–5.16; the
+    muscle-wrench variables vanish their constraints at the bodies' net node forces and
+    moments about their origins."""
     prob, kin = problem
     setup, nlp, pos = prob.setup, prob.nlp, prob.pos
     rng = np.random.default_rng(5)
@@ -73,8 +75,8 @@ def test_translated_eom_equal_the_numpy_equations(problem):
         o, od = sc.chain_origins(q, qd, s.height)
         x[pos["origin"]], x[pos["origin_dot"]] = o.ravel(), od.ravel()
         p = sc._params(prob, th, thd, thdd)
-        _, g = nlp.evaluate(x, p)
         gen = np.zeros(18)
+        wrench = np.zeros((6, 3))          # net muscle force and moment about O_b per body
         alpha = x[pos["alpha"]]
         for k, (bodies, local) in enumerate(zip(setup.muscles.point_body,
                                                 setup.muscles.point_local)):
@@ -82,8 +84,17 @@ def test_translated_eom_equal_the_numpy_equations(problem):
             jac = act.path_jacobians(q, s.height, bodies, local)
             f = act.hill_tension(alpha[k], setup.f_max_N[k], act.path_length(pts),
                                  act.path_length_rate(pts, jac, qd), setup.rest_length_m[k])
-            gen += np.asarray(act.generalized_force(act.node_forces(pts, f), jac))
+            forces = act.node_forces(pts, f)
+            gen += np.asarray(act.generalized_force(forces, jac))
+            for b, pt, fn in zip(bodies, pts, forces):
+                if b != geo.PELVIS:
+                    arm = np.asarray(pt) - o[b]          # R(θ_b) r; R'(θ_b) r = S arm
+                    wrench[b] += (fn[0], fn[1], fn[0] * arm[1] - fn[1] * arm[0])
         expected = model.residual(q, qd, qdd) - gen
+        # the wrench variables at their defining values: the constraints vanish there
+        x[pos["muscle_wrench"]] = wrench.ravel()
+        _, g = nlp.evaluate(x, p)
+        assert np.max(np.abs(g[pos["wrench_def"]])) < 1e-9 * np.max(np.abs(wrench))
         assert np.max(np.abs(g[pos["eom"]] - expected)) < 1e-7 * np.max(np.abs(expected))
 
 

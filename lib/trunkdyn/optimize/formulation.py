@@ -10,7 +10,10 @@ equations of motion (eq. 5.12) are equality constraints:
 where M and b come from the symbolic Lagrange derivation (:mod:`trunkdyn.model.eom`,
 translated from ``sympy`` through common sub-expressions into Pyomo ``Expression``s),
 f_k/α_k is the Hill tension per unit activation (eq. 5.10) and Q̂_k the generalised force
-of a unit tension (eqs. 5.11, 5.16). The objective is the metabolic power (eq. 5.18)
+of a unit tension (eqs. 5.11, 5.16). Two groups of auxiliary variables, each defined by
+equality constraints, keep the derivatives small: the body origins and their velocities
+(the chain of eq. 5.3), and the net muscle force and moment on each body, from which
+Σ_k α_k f_k Q̂_k follows linearly. The objective is the metabolic power (eq. 5.18)
 
     P = Σ_k m_k [37 sin(α_k π/2) + 55.5 (1 − cos(α_k π/2))],
 
@@ -26,7 +29,7 @@ uses for its initial guesses, made a constraint here)::
 Bounds on translations, velocities and accelerations are Appendix B's LB/UB (from the
 physiological ranges of Sun et al. 2004). Inside the optimisation, translations are in mm
 (mm/s, mm/s²) so that all decision variables are of order one; everything the functions
-return is SI.
+return is SI; the auxiliary origins are in m (m/s), the muscle wrenches in N and N·m.
 """
 
 from __future__ import annotations
@@ -202,45 +205,45 @@ def _rigid_body_terms(block, setup: Setup, q, qd):
 
 
 def _muscle_terms(setup: Setup, theta, thetad, origin, origin_dot):
-    """Tension per unit activation (eq. 5.10) and unit generalised forces (eqs. 5.11, 5.16)
-    of every muscle, as Pyomo expressions of the body origins.
+    """Tension per unit activation (eq. 5.10) and, per muscle, the net force and moment of
+    its unit-tension node forces (eq. 5.11) on each body it attaches to, as Pyomo
+    expressions of the body origins.
 
     With the body origins O_b and their velocities as (auxiliary) variables, a path point
-    is P = O_b + R(θ_b) r, and the Jacobian columns of eq. 5.16 are either parameters
-    (∂P/∂y_j = R(θ_{j+1}) e_y, ∂P/∂z_j = R(θ_{j+1}) e_z, ∂P/∂θ_b = R'(θ_b) r) or linear in
-    the origins (∂P/∂θ_j = S (O_{j−1} − O_j) for points above body j, S(a, b) = (b, −a),
-    because R'(θ) u = S R(θ) u). Each muscle then depends on the origins of the bodies it
-    spans only, which keeps the derivatives of the problem small. The result is identical
-    to :func:`trunkdyn.model.actuation.unit_generalized_forces` (checked on every solution
-    by :func:`trunkdyn.optimize.schemes.evaluate_solution`).
+    is P = O_b + R(θ_b) r, so a node force f on body b has the moment f · R'(θ_b) r about
+    O_b (a parameter times f). A muscle then depends on the origins of its own bodies
+    only and contributes three numbers per body; the generalised forces of all muscles
+    follow from the bodies' net wrenches (:func:`_generalized_from_wrenches`). The result
+    equals Σ_k f_k :func:`trunkdyn.model.actuation.unit_generalized_forces` (tested, and
+    checked on every solution by :func:`trunkdyn.optimize.schemes.evaluate_solution`).
+
+    Returns
+    -------
+    tension : list
+        Hill tension per unit activation of each muscle.
+    wrench : list of dict
+        Per muscle, ``{body: (F_y, F_z, M)}`` for a unit tension (N per N, m).
     """
     import pyomo.environ as pyo
 
-    def below_axes(j):
-        th = theta[j + 1] if j + 1 < NB else 0.0
-        return geo.rotate(th, (1.0, 0.0), pyo), geo.rotate(th, (0.0, 1.0), pyo)
-
-    axes = [below_axes(j) for j in range(NB)]
-    above = [(origin[j - 1][1] - origin[j][1], -(origin[j - 1][0] - origin[j][0]))
-             if j > 0 else None for j in range(NB)]            # S (O_{j-1} − O_j)
-    tension, unit_q = [], []
+    tension, wrench = [], []
     for k, (bodies, local) in enumerate(zip(setup.muscles.point_body,
                                             setup.muscles.point_local)):
-        pts, vel, dtheta = [], [], []
+        pts, vel, arm = [], [], []
         for b, r in zip(bodies, local):
             b = int(b)
             r = (float(r[0]), float(r[1]))
             if b == geo.PELVIS:
                 pts.append(r)
                 vel.append((0.0, 0.0))
-                dtheta.append(None)
+                arm.append(None)
                 continue
             rr = geo.rotate(theta[b], r, pyo)
             dr = geo.rotate_derivative(theta[b], r, pyo)
             pts.append((origin[b][0] + rr[0], origin[b][1] + rr[1]))
             vel.append((origin_dot[b][0] + thetad[b] * dr[0],
                         origin_dot[b][1] + thetad[b] * dr[1]))
-            dtheta.append(dr)
+            arm.append(dr)
         length, rate = 0.0, 0.0
         units = []
         for a, c, va, vc in zip(pts[:-1], pts[1:], vel[:-1], vel[1:]):
@@ -252,29 +255,49 @@ def _muscle_terms(setup: Setup, theta, thetad, origin, origin_dot):
             rate = rate + uy * (vc[0] - va[0]) + uz * (vc[1] - va[1])
         tension.append(act.hill_tension(1.0, setup.f_max_N[k], length, rate,
                                         setup.rest_length_m[k], setup.hill))
-        forces = []                                             # eq. 5.11, unit tension
-        for n in range(len(pts)):
+        on_body: dict = {}
+        for n, (b, dr) in enumerate(zip(bodies, arm)):            # eq. 5.11, unit tension
+            b = int(b)
+            if b == geo.PELVIS:
+                continue
             fy, fz = 0.0, 0.0
             if n > 0:
                 fy, fz = fy - units[n - 1][0], fz - units[n - 1][1]
             if n < len(pts) - 1:
                 fy, fz = fy + units[n][0], fz + units[n][1]
-            forces.append((fy, fz))
-        gen = [0.0] * geo.N_DOF                                 # eq. 5.16
-        for (fy, fz), b, dr in zip(forces, bodies, dtheta):
-            b = int(b)
-            if b == geo.PELVIS:
-                continue
-            gen[geo.theta_index(b)] = gen[geo.theta_index(b)] + fy * dr[0] + fz * dr[1]
-            for j in range(b, NB):
-                ey, ez = axes[j]
-                gen[geo.y_index(j)] = gen[geo.y_index(j)] + fy * ey[0] + fz * ey[1]
-                gen[geo.z_index(j)] = gen[geo.z_index(j)] + fy * ez[0] + fz * ez[1]
-                if j > b:
-                    sy, sz = above[j]
-                    gen[geo.theta_index(j)] = gen[geo.theta_index(j)] + fy * sy + fz * sz
-        unit_q.append(gen)
-    return tension, unit_q
+            Fy, Fz, M = on_body.get(b, (0.0, 0.0, 0.0))
+            on_body[b] = (Fy + fy, Fz + fz, M + fy * dr[0] + fz * dr[1])
+        wrench.append(on_body)
+    return tension, wrench
+
+
+def _generalized_from_wrenches(wrench, theta, origin):
+    """Generalised forces (eq. 5.16) of net body wrenches ``wrench[b] = (F_y, F_z, M)``
+    (force in the global frame, moment about the body's origin).
+
+    With absolute rotations, ∂P/∂y_j = R(θ_{j+1}) e_y and ∂P/∂z_j = R(θ_{j+1}) e_z for a
+    point on body j or above (θ_{j+1} = 0 below L5), ∂P/∂θ_b = R'(θ_b) r on body b, and
+    ∂P/∂θ_j = S (O_{j−1} − O_j) for points above body j (S(a, b) = (b, −a), because
+    R'(θ) u = S R(θ) u). So, with C_j the summed force on bodies 0 … j,
+    Q_{y_j} = R(θ_{j+1}) e_y · C_j, Q_{z_j} = R(θ_{j+1}) e_z · C_j and
+    Q_{θ_j} = M_j + S (O_{j−1} − O_j) · C_{j−1}.
+    """
+    import pyomo.environ as pyo
+
+    gen = [0.0] * geo.N_DOF
+    cy, cz = 0.0, 0.0
+    for j in range(NB):
+        fy, fz, m = wrench[j]
+        if j > 0:
+            sy, sz = origin[j - 1][1] - origin[j][1], -(origin[j - 1][0] - origin[j][0])
+            m = m + cy * sy + cz * sz
+        gen[geo.theta_index(j)] = m
+        cy, cz = cy + fy, cz + fz
+        th = theta[j + 1] if j + 1 < NB else 0.0
+        ey, ez = geo.rotate(th, (1.0, 0.0), pyo), geo.rotate(th, (0.0, 1.0), pyo)
+        gen[geo.y_index(j)] = cy * ey[0] + cz * ey[1]
+        gen[geo.z_index(j)] = cy * ez[0] + cz * ez[1]
+    return gen
 
 
 def _metabolic_power(alpha, mass, cost: CostParameters):
@@ -350,14 +373,25 @@ def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, 
                                      rule=lambda b, i, c: b.origin_dot[i, c] == chain_vel(i)[c])
     origin = [(block.origin[i, 0], block.origin[i, 1]) for i in range(NB)]
     origin_dot = [(block.origin_dot[i, 0], block.origin_dot[i, 1]) for i in range(NB)]
-    tension, unit_q = _muscle_terms(setup, theta, thetad, origin, origin_dot)
+    tension, wrench = _muscle_terms(setup, theta, thetad, origin, origin_dot)
     block.tension = pyo.Expression(block.K, rule=lambda b, k: tension[k])
+    # Net wrench of all muscles on each body, W_b = Σ_k α_k f_k (F_y, F_z, M)_k (N, N·m),
+    # as auxiliary variables: each activation then enters the three rows of the bodies
+    # its muscle attaches to instead of up to 18 equations of motion, which halves the
+    # derivative graphs (benchmarks/README.md).
+    block.W = pyo.Set(initialize=[0, 1, 2])
+    block.muscle_wrench = pyo.Var(block.B, block.W, initialize=0.0)
+    block.wrench_def = pyo.Constraint(
+        block.B, block.W,
+        rule=lambda b, i, c: b.muscle_wrench[i, c] == sum(
+            b.alpha[k] * b.tension[k] * wrench[k][i][c] for k in range(n) if i in wrench[k]))
+    gen = _generalized_from_wrenches(
+        [tuple(block.muscle_wrench[i, c] for c in range(3)) for i in range(NB)], theta,
+        origin)
 
     def eom_rule(b, i):
         inertial = sum(mass[i][k] * qdd[k] for k in range(geo.N_DOF))
-        muscles = sum(b.alpha[k] * b.tension[k] * unit_q[k][i] for k in range(n)
-                      if not (isinstance(unit_q[k][i], float) and unit_q[k][i] == 0.0))
-        return inertial + bias[i] - muscles == 0.0
+        return inertial + bias[i] - gen[i] == 0.0
 
     block.eom = pyo.Constraint(pyo.RangeSet(0, geo.N_DOF - 1), rule=eom_rule)
     block.power = pyo.Expression(expr=_metabolic_power([block.alpha[k] for k in range(n)],

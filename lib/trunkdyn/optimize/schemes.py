@@ -41,9 +41,11 @@ CYCLE_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
 #: Ipopt options for per-step solves after the first: start from the previous step's
 #: primal-dual solution with a small initial barrier parameter, updated adaptively
 #: (subject 1, steps along the simultaneous solution: median 36 cold → 24.5 warm → 17.5
-#: warm and adaptive iterations; benchmarks/README.md).
-WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-6,
-                "ipopt.warm_start_mult_bound_push": 1e-6, "ipopt.mu_init": 1e-4,
+#: warm and adaptive iterations). Starting points and multipliers are pushed 1e-4 inside
+#: their bounds: closer (1e-6) the first step is blocked by the bounds and a few steps
+#: take 50-100 iterations (median 19 → 17 iterations; benchmarks/README.md).
+WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-4,
+                "ipopt.warm_start_mult_bound_push": 1e-4, "ipopt.mu_init": 1e-4,
                 "ipopt.mu_strategy": "adaptive"}
 #: Ipopt options of the per-step scheme's look-ahead windows.
 WINDOW_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
@@ -91,7 +93,9 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
         pos[name] = nlp.param_positions(getattr(model, name))
     pos["origin"] = nlp.var_positions(model.origin)
     pos["origin_dot"] = nlp.var_positions(model.origin_dot)
+    pos["muscle_wrench"] = nlp.var_positions(model.muscle_wrench)
     pos["eom"] = nlp.constraint_positions(model.eom)
+    pos["wrench_def"] = nlp.constraint_positions(model.wrench_def)
     pos["newmark"] = np.concatenate([nlp.constraint_positions(model.newmark_v),
                                      nlp.constraint_positions(model.newmark_x)])
     return StepProblem(setup=setup, model=model, nlp=nlp, bounds=bounds, cost=cost, dt=dt,
@@ -149,10 +153,18 @@ def chain_origins(q, qd, heights) -> tuple[np.ndarray, np.ndarray]:
     return o, od
 
 
+def _consistent_wrench(problem: StepProblem, x: np.ndarray, theta, theta_dot) -> None:
+    """Set the muscle-wrench variables of ``x`` (in place) to the wrench of its activations
+    and translations: the defining constraints read W − Σ_k α_k f_k w_k = 0."""
+    p = _params(problem, theta, theta_dot, np.zeros_like(np.asarray(theta, float)))
+    _, g = problem.nlp.evaluate(x, p)
+    x[problem.pos["muscle_wrench"]] -= g[problem.pos["wrench_def"]]
+
+
 def initial_guess(problem: StepProblem, kin) -> np.ndarray:
     """A consistent starting point per step, shape (n_steps, nx): standing translations at
     rest, low activation, body origins and their velocities from the chain (eq. 5.3) at
-    the step's rotations."""
+    the step's rotations, and the muscle wrenches of that state."""
     th, thd, _ = _kinematics(kin)
     s = problem.setup.subject
     lo, hi = problem.nlp.lbx, problem.nlp.ubx
@@ -172,13 +184,14 @@ def initial_guess(problem: StepProblem, kin) -> np.ndarray:
         qd[0::3] = thd[t]
         o, od = chain_origins(q, qd, s.height)
         x[p["origin"]], x[p["origin_dot"]] = o.ravel(), od.ravel()
+        _consistent_wrench(problem, x, th[t], thd[t])
     return out
 
 
 def predicted_start(problem: StepProblem, x_prev: np.ndarray, theta, theta_dot) -> np.ndarray:
     """Appendix B's initial guess for a step: the previous solution, with the translations
     advanced by Newmark's rule at constant acceleration (so the start satisfies the links)
-    and the body origins recomputed from the chain at the new rotations."""
+    and the body origins and muscle wrenches recomputed at the new rotations."""
     p = problem.pos
     dt = problem.dt
     x = np.array(x_prev, float)
@@ -194,7 +207,9 @@ def predicted_start(problem: StepProblem, x_prev: np.ndarray, theta, theta_dot) 
     qd[1::3], qd[2::3] = 1e-3 * x[p["vy_mm_s"]], 1e-3 * x[p["vz_mm_s"]]
     o, od = chain_origins(q, qd, h)
     x[p["origin"]], x[p["origin_dot"]] = o.ravel(), od.ravel()
-    return np.clip(x, problem.nlp.lbx, problem.nlp.ubx)
+    x = np.clip(x, problem.nlp.lbx, problem.nlp.ubx)
+    _consistent_wrench(problem, x, theta, theta_dot)
+    return x
 
 
 def _kinematics(kin):
