@@ -33,11 +33,10 @@ IPOPT_OPTIONS: dict = {
     "ipopt.tol": 1e-8,
     "ipopt.constr_viol_tol": 1e-8,
     "ipopt.max_iter": 500,
-    # MUMPS without its own row/column scaling and permutation, ordered by QAMD: the
-    # equations are scaled already (translations in mm, wrenches in N), and MUMPS's
-    # automatic choice (METIS with scaling) factorises this problem's KKT systems
-    # 1.5-2× slower (subject 1: cycle 5.9 → 4.1 s, per-step median 23 → 20 ms;
-    # benchmarks/README.md).
+    # MUMPS without its own row/column scaling and permutation, ordered by QAMD: its
+    # automatic choice (METIS, with scaling) factorises the muscle-force KKT systems
+    # slower (subject 1: cycle 5.5 → 4.0 s, per-step median 25.6 → 20.2 ms; the same
+    # iterations and optima for subjects 1, 3 and 5; benchmarks/README.md).
     "ipopt.mumps_scaling": 0,
     "ipopt.mumps_permuting_scaling": 0,
     "ipopt.mumps_pivot_order": 6,
