@@ -49,19 +49,17 @@ def main(argv=None) -> int:
     from trunkdyn.errors import SolverError
     from trunkdyn.optimize import bridge, schemes as sc
     from trunkdyn.optimize.baseline import solve_step_penalty
-    from trunkdyn.params import load_params, model_options
-    from trunkdyn.pipeline_model import kinematics, setup_for
+    from trunkdyn.params import load_params
+    from trunkdyn.pipeline_model import kinematics, problem_for, setup_for
 
     params = load_params()
     params["muscle_forces"]["n_steps"] = args.steps
-    opt = model_options(params)
     kin = kinematics(args.subject, params)
     setup = setup_for(args.subject, params, kin)
     out: dict = {"subject": args.subject, "steps": args.steps, "muscles": setup.n_muscles}
 
     t0 = time.perf_counter()
-    problem = sc.step_problem(setup, bounds=opt["bounds"], cost=opt["cost"],
-                              dt=float(kin.attrs["step_s"]))
+    problem = problem_for(setup, kin, params)
     out["build_s"] = time.perf_counter() - t0
     print(f"subject {args.subject}: {setup.n_muscles} muscle pairs, {args.steps} steps; "
           f"Pyomo model + CasADi translation {out['build_s']:.1f} s")
@@ -163,8 +161,7 @@ def main(argv=None) -> int:
     cycles = {}
     for sid in [int(v) for v in args.cycle_subjects.split(",") if v.strip()]:
         kin_s = kinematics(sid, params)
-        prob_s = sc.step_problem(setup_for(sid, params, kin_s), bounds=opt["bounds"],
-                                 cost=opt["cost"], dt=float(kin_s.attrs["step_s"]))
+        prob_s = problem_for(setup_for(sid, params, kin_s), kin_s, params)
         t0 = time.perf_counter()
         sol = sc.solve_simultaneous(prob_s, kin_s)
         cycles[str(sid)] = {"s": time.perf_counter() - t0,

@@ -223,7 +223,7 @@ def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
     """
     from .optimize import schemes as sc
     from .params import load_params, model_options
-    from .pipeline_model import kinematics, setup_for
+    from .pipeline_model import kinematics, problem_for, setup_for
 
     params = copy.deepcopy(load_params() if params is None else params)
     unknown = sorted(set(overrides) - set(STEP_OVERRIDES))
@@ -252,8 +252,7 @@ def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
                              "solved with)")
     used = {name: params[s][k] for name, (s, k, _) in STEP_OVERRIDES.items()}
     setup = setup_for(subject, params, kin)
-    problem = sc.step_problem(setup, bounds=opt["bounds"], cost=opt["cost"],
-                              dt=float(kin.attrs["step_s"]), options=opt["ipopt"])
+    problem = problem_for(setup, kin, params)
     t_s = float(kin["time"].values[step])
     nan = float("nan")
     failed = StepView(subject, step, t_s, "", False, {}, nan, nan, nan, nan, used)

@@ -23,8 +23,8 @@ from .model import geometry as geo
 from .model import motion
 from .params import load_params, model_options
 
-__all__ = ["write_synthetic_cycles", "kinematics", "setup_for", "rest_lengths_report",
-           "muscle_forces", "summary", "tables_6", "write_netcdf"]
+__all__ = ["write_synthetic_cycles", "kinematics", "setup_for", "problem_for",
+           "rest_lengths_report", "muscle_forces", "summary", "tables_6", "write_netcdf"]
 
 PUBLISHED = Path(__file__).resolve().parents[2] / "data" / "published"
 
@@ -83,6 +83,16 @@ def setup_for(subject: int, params: dict, kin=None):
                       gravity=opt["gravity"], rest=rest)
 
 
+def problem_for(setup, kin, params: dict):
+    """The translated per-step problem of a setup (:func:`setup_for`) for the kinematics
+    ``kin``, with the bounds, cost and Ipopt options of ``params``."""
+    from .optimize import schemes as sc
+
+    opt = model_options(params)
+    return sc.step_problem(setup, bounds=opt["bounds"], cost=opt["cost"],
+                           dt=float(kin.attrs["step_s"]), options=opt["ipopt"])
+
+
 def rest_lengths_report(subject: int, params: dict | None = None) -> dict:
     """Rest lengths (upright standing posture, as Appendix C) and standing S1 loads."""
     from .model.statics import rest_lengths, standing_loads
@@ -136,8 +146,7 @@ def muscle_forces(subject: int, params: dict | None = None, *, scheme: str | Non
     kin = kinematics(subject, params, angles)
     setup = setup_for(subject, params, kin)
     t0 = time.perf_counter()
-    problem = sc.step_problem(setup, bounds=opt["bounds"], cost=opt["cost"],
-                              dt=float(kin.attrs["step_s"]), options=opt["ipopt"])
+    problem = problem_for(setup, kin, params)
     build_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     if scheme == "per-step":
