@@ -87,8 +87,8 @@ def solve_step_penalty(problem, p, x0, *, lbx=None, ubx=None, lbg=None, ubg=None
 
     if gradient not in ("exact", "finite-difference"):
         raise ValueError(f"gradient must be 'exact' or 'finite-difference', not {gradient!r}")
-    jac_x = nlp.jacobian_functions()[0]
-    grad_f = nlp.gradient_function()
+    jac_x = nlp.jacobian_function()
+    f_and_grad = nlp.objective_function()          # (f, ∂f/∂x)
 
     def objective(x):
         f, g = parts(x)
@@ -96,7 +96,7 @@ def solve_step_penalty(problem, p, x0, *, lbx=None, ubx=None, lbg=None, ubg=None
         if gradient != "exact":
             return value
         J = np.asarray(jac_x(x, p).full())[eom]
-        dP = np.asarray(grad_f(x, p)).ravel() + 2 * PENALTY * J.T @ g[eom]
+        dP = np.asarray(f_and_grad(x, p)[1]).ravel() + 2 * PENALTY * J.T @ g[eom]
         return value, scale * dP
 
     def eq_jac(x):                    # the non-EOM constraints are linear: exact Jacobian

@@ -265,23 +265,13 @@ class CasadiNLP:
             self._con = ca.Function("constraints", [x, p], [g])
         return self._con
 
-    def gradient_function(self):
-        """(x, p) → ∂f/∂x (symbolic; the objective does not depend on linked parameters)."""
-        import casadi as ca
-
-        if getattr(self, "_grad", None) is None:
-            x, p, f = (self._nlp[k] for k in ("x", "p", "f"))
-            self._grad = ca.Function("grad_x", [x, p], [ca.gradient(f, x)])
-        return self._grad
-
-    def jacobian_functions(self):
-        """(x, p) → ∂g/∂x and (x, p) → ∂g/∂p (symbolic)."""
+    def jacobian_function(self):
+        """(x, p) → ∂g/∂x (symbolic)."""
         import casadi as ca
 
         if getattr(self, "_jac", None) is None:
             x, p, g = (self._nlp[k] for k in ("x", "p", "g"))
-            self._jac = (ca.Function("jac_x", [x, p], [ca.jacobian(g, x)]),
-                         ca.Function("jac_p", [x, p], [ca.jacobian(g, p)]))
+            self._jac = ca.Function("jac_x", [x, p], [ca.jacobian(g, x)])
         return self._jac
 
     def linked_jacobian_function(self, p_idx, x_idx):
