@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -194,3 +197,18 @@ def test_trial_takes_unset_options_from_params(cli, synth_trial, tmp_path):
     assert a["dim_used"] == 4
     b = json.loads(cli("trial", synth_trial, "--params", params, "--dim", "5", "--json").stdout)
     assert b["dim_used"] == 5 and b["lambda_max"] != a["lambda_max"]
+
+
+def test_closed_pipe_is_a_quiet_exit_zero():
+    """`trunkdyn anova … --json | head -1`: the reader has gone before the JSON is written;
+    the command exits 0 with nothing on stderr (a BrokenPipeError is an OSError, and must
+    not be reported as an error)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT / "lib") + os.pathsep + env.get("PYTHONPATH", "")
+    proc = subprocess.Popen([sys.executable, "-m", "trunkdyn.cli", "anova",
+                             str(ROOT / "data/published/appendix_c_lambda.csv"), "--json"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    proc.stdout.close()                     # the reader stops before anything is written
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 0, err
+    assert err == ""

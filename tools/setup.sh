@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
-# Build (or refresh) the project's environment in .venv from the hashed lock, then
-# install trunkdyn itself in editable mode. Idempotent: a second run with an unchanged
-# lock only re-installs the project (seconds).
+# Build (or bring back in line) the project's environment in .venv from the hashed lock,
+# then install trunkdyn itself in editable mode.
 #
-# The lock is regenerated with (see requirements.in):
-#   uv pip compile --universal --generate-hashes --python-version 3.11 requirements.in -o environment.lock
+# 1. The installer, uv, is pinned and hashed in tools/installer.txt and installed into
+#    .venv/installer with the system Python's pip (one wheel without dependencies).
+# 2. `uv pip sync --require-hashes environment.lock` makes .venv hold exactly the lock:
+#    every package at its locked version and hash, and anything the lock no longer lists
+#    removed. No package index is consulted for a version the lock does not pin, so a new
+#    release on the index cannot change or break the set-up.
+# 3. trunkdyn is installed in editable mode with the lock's own setuptools.
+#
+# Idempotent: a second run with an unchanged lock checks the environment and re-installs
+# the project (about a second). Regenerating the lock: see README.md, "Environment".
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -19,18 +26,26 @@ if [ -z "$PY" ] || ! "$PY" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 
   exit 2
 fi
 
+# uv reads the same certificate bundle as pip where the machine names one.
+if [ -n "${PIP_CERT:-}" ] && [ -z "${SSL_CERT_FILE:-}" ]; then export SSL_CERT_FILE=$PIP_CERT; fi
+export UV_PYTHON_DOWNLOADS=never UV_NO_PROGRESS=1
+
 if [ ! -x .venv/bin/python ]; then
-  "$PY" -m venv .venv
+  # No pip of the Python's own: the lock's pip is installed by the sync below.
+  "$PY" -m venv --without-pip .venv
 fi
-stamp=.venv/.environment.lock.sha256
-want=$(sha256sum environment.lock | cut -d' ' -f1)
-if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
-  .venv/bin/python -m pip install --quiet --disable-pip-version-check --require-hashes \
-    -r environment.lock
-  echo "$want" > "$stamp"
+
+UV=.venv/installer/bin/uv
+want_uv=$(sed -n 's/^uv==\([^ ]*\).*/\1/p' tools/installer.txt)
+if [ ! -x "$UV" ] || [ "$("$UV" --version 2>/dev/null | cut -d' ' -f2)" != "$want_uv" ]; then
+  rm -rf .venv/installer
+  PIP_ROOT_USER_ACTION=ignore "$PY" -m pip install --quiet --disable-pip-version-check --no-cache-dir --require-hashes \
+    --no-deps --target .venv/installer -r tools/installer.txt
 fi
-.venv/bin/python -m pip install --quiet --disable-pip-version-check --no-deps \
-  --no-build-isolation -e .
+
+"$UV" pip sync --quiet --python .venv/bin/python --require-hashes environment.lock
+"$UV" pip install --quiet --python .venv/bin/python --no-deps --no-build-isolation -e .
+
 # The Jupyter kernel papermill runs the notebooks with is this environment's Python.
 .venv/bin/python -m ipykernel install --sys-prefix --name python3 --display-name "trunkdyn (.venv)" >/dev/null
 # The browser test of the book (tests/test_book.py) drives Debian's headless Chromium.

@@ -454,16 +454,21 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return run(args)
+        code = run(args)
+        sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
+        return code
+    except BrokenPipeError:
+        # Output piped into a reader that stopped (`| head -1`): a quiet exit 0, as other
+        # Unix tools do. Before OSError, of which it is a subclass. stdout goes to devnull
+        # so the interpreter's final flush does not raise again.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except TrunkdynError as exc:
         print(f"trunkdyn {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except (OSError, MemoryError) as exc:
         print(f"trunkdyn {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except BrokenPipeError:  # output piped into e.g. `head`
-        sys.stderr.close()
-        return 0
     except KeyboardInterrupt:
         print(f"trunkdyn {args.command}: interrupted", file=sys.stderr)
         return 130
