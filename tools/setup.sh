@@ -8,6 +8,9 @@
 #    every package at its locked version and hash, and anything the lock no longer lists
 #    removed. No package index is consulted for a version the lock does not pin, so a new
 #    release on the index cannot change or break the set-up.
+#    --compile-bytecode writes every module's .pyc at install time, as pip does: uv
+#    does not by default, and where PYTHONDONTWRITEBYTECODE is set (as on CI) each
+#    process would otherwise compile its imports from source (scipy.signal alone: 4 s).
 # 3. trunkdyn is installed in editable mode with the lock's own setuptools.
 #
 # Idempotent: a second run with an unchanged lock checks the environment and re-installs
@@ -43,7 +46,7 @@ if [ ! -x "$UV" ] || [ "$("$UV" --version 2>/dev/null | cut -d' ' -f2)" != "$wan
     --no-deps --target .venv/installer -r tools/installer.txt
 fi
 
-"$UV" pip sync --quiet --python .venv/bin/python --require-hashes environment.lock
+"$UV" pip sync --quiet --compile-bytecode --python .venv/bin/python --require-hashes environment.lock
 "$UV" pip install --quiet --python .venv/bin/python --no-deps --no-build-isolation -e .
 
 # The Jupyter kernel papermill runs the notebooks with is this environment's Python.
