@@ -1,131 +1,144 @@
 # trunkdyn study parameters. Defaults are the dissertation's choices; each line says its
 # unit and source. DVC tracks these sections, so changing one value reruns only the
 # stages that depend on it. Remove a key to fall back to the library default.
+# Every key is a keyword argument of the library function it feeds; the one definition of
+# the defaults, types and ranges is lib/trunkdyn/config.py (`trunkdyn params` prints this file).
 
+# The cohort of the stability study (Ch. 3: ten subjects, five men and five women; fatigue x
+# task (asymmetry) x pelvis (lower-limb constraint), 2 replicates each).
 cohort:
-  # Ch. 3: ten subjects (five men, five women). Names S01..S10 (SYNTHETIC cohort).
-  subjects: [S01, S02, S03, S04, S05, S06, S07, S08, S09, S10]
-  # fatigue x task (asymmetry) x pelvis (lower-limb constraint); 2 replicates each (Ch. 3).
-  conditions:
-    - before_symmetric_constrained
-    - before_symmetric_free
-    - before_asymmetric_constrained
-    - before_asymmetric_free
-    - after_symmetric_constrained
-    - after_symmetric_free
-    - after_asymmetric_constrained
-    - after_asymmetric_free
+  subjects: [S01, S02, S03, S04, S05, S06, S07, S08, S09, S10] # names S01..S10 (SYNTHETIC cohort)
+  conditions: [before_symmetric_constrained, before_symmetric_free, before_asymmetric_constrained, before_asymmetric_free, after_symmetric_constrained, after_symmetric_free, after_asymmetric_constrained, after_asymmetric_free]
 
+# Sensor rotations to the series x(t) (Chapter 3, "Analysis"; trunkdyn.kinematics).
 preprocess:
-  cutoff_hz: 10.0        # Hz, low-pass cut-off (Ch. 3: 10 Hz Butterworth)
-  order: 2               # filter order (Ch. 3: 2nd order; Appendix B butter(2, fc/fn))
-  drop_first: 5          # cycles removed at the start (Ch. 3)
-  keep: 20               # cycles analysed (Ch. 3: "6000 data points per 20 movement cycles")
-  drop_last: 5           # cycles removed at the end (Ch. 3)
-  resample: 6000         # samples of the 20 kept cycles (Ch. 3, Appendix B)
-  angles: relative       # relative (T10 in S1 frame) | appendix_b (difference of Euler angles)
+  cutoff_hz: 10.0          # Hz, low-pass cut-off (Ch. 3: 10 Hz Butterworth)
+  order: 2                 # filter order (Ch. 3: 2nd order; Appendix B butter(2, fc/fn))
+  drop_first: 5            # cycles removed at the start (Ch. 3)
+  keep: 20                 # cycles analysed (Ch. 3: "6000 data points per 20 movement cycles")
+  drop_last: 5             # cycles removed at the end (Ch. 3)
+  n_samples: 6000          # samples of the kept cycles after resampling (Ch. 3, Appendix B)
+  cycle_period_s: 2.0      # s, metronome period for cycle detection (Ch. 3: 30 cycles per minute)
+  angles: relative         # relative (T10 in S1 frame) | appendix_b (difference of Euler angles)
 
+# Delay embedding and Rosenstein's λmax (Chapters 2-3; trunkdyn.stability).
 stability:
-  dt_s: 0.006666666666666667   # s per resampled sample (Appendix B: time = sample/150)
-  dim: 6                 # embedding dimension n (Ch. 3: n = 6)
-  delay_samples: 30      # samples, Td = 200 ms at 1/150 s (Ch. 3)
-  theiler_samples: null  # samples; null = mean period of the series (Rosenstein et al. 1993)
-  horizon_s: 4.0         # s, length of the divergence curve (Appendix B plots 0-4)
-  fit_s: [0.0, 1.5]      # s, least-squares fit window (Appendix B: time <= 1.5)
-  cycle_period_s: 2.0    # s, for lambda per cycle (Ch. 3: 30 cycles per minute)
-  fnn_max_dim: 10        # largest dimension examined by false nearest neighbours
-  fnn_rtol: 15.0         # FNN criterion 1 threshold (Kennel et al. 1992)
-  fnn_atol: 2.0          # FNN criterion 2 threshold (Kennel et al. 1992)
-  fnn_threshold: 0.01    # fraction of false neighbours counted as zero (trunkdyn choice)
-  ami_bins: 16           # histogram partitions of the AMI estimate (TISEAN default)
-  ami_smooth: 9          # lags of the moving average before the AMI minimum (trunkdyn choice)
+  dt_s: 0.006666666666666667 # s per resampled sample (Appendix B: time = sample/150)
+  dim: 6                   # embedding dimension n (Ch. 3: n = 6)
+  delay_samples: 30        # samples, Td = 200 ms at 1/150 s (Ch. 3)
+  theiler_samples: null    # samples; null = mean period of the series (Rosenstein et al. 1993)
+  horizon_s: 4.0           # s, length of the divergence curve (Appendix B plots 0-4)
+  fit_s: [0.0, 1.5]        # s, least-squares fit window (Appendix B: time <= 1.5)
+  cycle_period_s: 2.0      # s, for lambda per cycle (Ch. 3: 30 cycles per minute)
+  # False nearest neighbours (Kennel et al. 1992; trunkdyn.stability.fnn_dimension).
+  fnn:
+    max_dim: 10              # largest dimension examined by false nearest neighbours
+    rtol: 15.0               # criterion 1 threshold (Kennel et al. 1992)
+    atol: 2.0                # criterion 2 threshold (Kennel et al. 1992)
+    threshold: 0.01          # fraction of false neighbours counted as zero (trunkdyn choice)
+  # Average mutual information and its first minimum (trunkdyn.stability.ami_delay).
+  ami:
+    bins: 16                 # histogram partitions of the AMI estimate (TISEAN default)
+    smooth: 9                # lags of the moving average before the AMI minimum (trunkdyn choice)
 
+# λmax and the fatigue ANOVA for other n, Td and fit windows, one at a time around the
+# stability section's values (Ch. 3, Discussion: n = 6 and Td = 200 ms were fixed for every
+# trial although each trial's own values varied). trunkdyn.sensitivity.
 sensitivity:
-  # lambda_max and the fatigue ANOVA for other choices, one at a time around the stability
-  # section's n, Td and fit window (Ch. 3, Discussion: n = 6 and Td = 200 ms were fixed
-  # for every trial although each trial's own values varied). trunkdyn.sensitivity.
-  dims: [3, 4, 5, 6, 7, 8]               # embedding dimension n (Ch. 3: FNN dimensions 3-7)
-  delays_samples: [10, 20, 30, 40, 60, 100]  # samples at 1/150 s = 67-667 ms (Ch. 3: 30 = 200 ms)
-  fit_start_ms: [0, 250, 500]            # ms, fit window start, with the default end
-  fit_end_ms: [500, 1000, 1500, 2000, 3000]  # ms, fit window end, with the default start (<= horizon)
-  grid: true                             # also every dims x delays_samples pair (default fit)
+  dims: [3, 4, 5, 6, 7, 8] # embedding dimension n (Ch. 3: FNN dimensions 3-7)
+  delays_samples: [10, 20, 30, 40, 60, 100] # samples at 1/150 s = 67-667 ms (Ch. 3: 30 = 200 ms)
+  fit_start_ms: [0, 250, 500] # ms, fit window start, with the default end
+  fit_end_ms: [500, 1000, 1500, 2000, 3000] # ms, fit window end, with the default start (<= horizon)
+  grid: true               # also every dims x delays_samples pair (default fit)
 
+# SYNTHETIC cohort model (lib/trunkdyn/synth/cohort.py documents every term).
 synth:
-  # SYNTHETIC cohort model (lib/trunkdyn/synth/cohort.py documents every term).
   seed: 20080901
-  duration_s: 60.0       # s per trial (Ch. 3: one minute)
-  fs_hz: 100.0           # Hz (Ch. 3)
-  lambda_base: 0.87      # 1/s, local divergence rate before fatigue (Ch. 3 mean)
-  lambda_subject_cv: 0.1 # between-subject SD of ln(lambda)
-  fatigue_effect: 0.6    # relative increase of the local divergence rate when fatigued
-  task_effect: 0.0       # relative change for asymmetric trials (none built in)
-  pelvis_effect: 0.0     # relative change for free-pelvis trials (none built in)
+  duration_s: 60.0         # s per trial (Ch. 3: one minute)
+  fs_hz: 100.0             # Hz (Ch. 3)
+  lambda_base: 0.87        # 1/s, local divergence rate before fatigue (Ch. 3 mean)
+  lambda_subject_cv: 0.1   # between-subject SD of ln(lambda)
+  fatigue_effect: 0.6      # relative increase of the local divergence rate when fatigued
+  task_effect: 0.0         # relative change for asymmetric trials (none built in)
+  pelvis_effect: 0.0       # relative change for free-pelvis trials (none built in)
   contraction_per_s: 10.0  # 1/s, contraction at the upright contact (sphere, Ch. 3)
-  contact_width: 0.6     # rad, width of the contact phase
-  deviation_deg: [6.0, 3.0, 3.0]  # deg, variability entering flexion, bend, twist
-  flexion_deg: 60.0      # deg (Ch. 3: target at 60 degrees of trunk flexion)
-  flexion_sd_deg: 5.0    # deg, between subjects
-  period_range_s: [1.86, 1.92]  # s, pace slightly ahead of the 2-s metronome
-  amp_cv: 0.0            # cycle-to-cycle amplitude variation
-  phase_sd: 0.05         # rad, metronome-tracking phase error
-  phase_tau: 2.0         # s, its correlation time
-  asym_bend_deg: 8.0     # deg, lateral bend of the one-handed reach
-  asym_twist_deg: 15.0   # deg, axial twist of the one-handed reach
+  contact_width: 0.6       # rad, width of the contact phase
+  deviation_deg: [6.0, 3.0, 3.0] # deg, variability entering flexion, bend, twist
+  flexion_deg: 60.0        # deg (Ch. 3: target at 60 degrees of trunk flexion)
+  flexion_sd_deg: 5.0      # deg, between subjects
+  period_range_s: [1.86, 1.92] # s, pace slightly ahead of the 2-s metronome
+  amp_cv: 0.0              # cycle-to-cycle amplitude variation
+  phase_sd: 0.05           # rad, metronome-tracking phase error
+  phase_tau: 2.0           # s, its correlation time
+  asym_bend_deg: 8.0       # deg, lateral bend of the one-handed reach
+  asym_twist_deg: 15.0     # deg, axial twist of the one-handed reach
   sym_bend_deg: 1.0
   sym_twist_deg: 1.0
-  pelvis_free_deg: 25.0  # deg, pelvic flexion free standing
-  pelvis_fixed_deg: 3.0  # deg, pelvic flexion when strapped
-  noise_deg: 0.1         # deg, sensor orientation noise per axis
+  pelvis_free_deg: 25.0    # deg, pelvic flexion free standing
+  pelvis_fixed_deg: 3.0    # deg, pelvic flexion when strapped
+  noise_deg: 0.1           # deg, sensor orientation noise per axis
 
+# The 18-DOF sagittal trunk model (Chapters 5-6; lib/trunkdyn/model documents every term).
 model:
-  # The 18-DOF sagittal trunk model (Chapters 5-6; lib/trunkdyn/model documents every term).
-  subjects: [1, 2, 3, 4, 5]     # the dissertation's five modelled subjects (Table 6.1)
-  gravity_m_s2: 9.81            # m/s^2 (reproduces Appendix C's standing compression)
-  k_axial_N_m: 200000.0         # N/m, disc axial spring (Ch. 6: 200 N/mm; Izambert et al. 2003)
-  k_shear_N_m: 150000.0         # N/m, disc shear spring (Ch. 6: 150 N/mm; Costi et al. 2008)
-  k_rot_N_m_rad: 50.0           # N·m/rad, disc rotational spring (Ch. 6; Stokes et al. 2002)
-  c_axial_N_s_m: 2000.0         # N·s/m, disc axial damper (Ch. 6: 2 N·s/mm)
-  c_shear_N_s_m: 1500.0         # N·s/m, disc shear damper (Ch. 6: 1.5 N·s/mm)
-  c_rot_N_m_s_rad: 0.5          # N·m·s/rad, disc rotational damper (Ch. 6)
-  muscle_stress_Pa: 460000.0    # Pa, maximal muscle stress (eq. 5.10: 46 N/cm^2; Gardner-Morse et al. 1995)
-  stiffness_gain: 10.0          # eq. 5.10 q, dimensionless (Cholewicki & McGill 1996)
-  damping_gain_s: 0.5           # s, eq. 5.10 c (slope of Hill's 1938 force-velocity curve)
-  # Posture at which the disc springs are unloaded (rest lengths, eqs. 5.7-5.9), per subject
+  subjects: [1, 2, 3, 4, 5] # the dissertation's five modelled subjects (Table 6.1)
+  gravity_m_s2: 9.81       # m/s^2 (reproduces Appendix C's standing compression)
+  # Stiffness and damping of every disc, the same for all six (Ch. 6, "Model"; eqs. 5.4-5.6,
+  # trunkdyn.model.discs).
+  discs:
+    k_axial_N_m: 200000.0    # N/m, axial spring (Ch. 6: 200 N/mm; Izambert et al. 2003)
+    k_shear_N_m: 150000.0    # N/m, shear spring (Ch. 6: 150 N/mm; Costi et al. 2008)
+    k_rot_N_m_rad: 50.0      # N·m/rad, rotational spring (Ch. 6; Stokes et al. 2002)
+    c_axial_N_s_m: 2000.0    # N·s/m, axial damper (Ch. 6: 2 N·s/mm)
+    c_shear_N_s_m: 1500.0    # N·s/m, shear damper (Ch. 6: 1.5 N·s/mm)
+    c_rot_N_m_s_rad: 0.5     # N·m·s/rad, rotational damper (Ch. 6)
+  # The Hill-type muscle of eq. 5.10 (trunkdyn.model.actuation).
+  hill:
+    stress_Pa: 460000.0      # Pa, maximal muscle stress (eq. 5.10: 46 N/cm^2; Gardner-Morse et al. 1995)
+    stiffness_gain: 10.0     # eq. 5.10 q, dimensionless (Cholewicki & McGill 1996)
+    damping_gain_s: 0.5      # s, eq. 5.10 c (slope of Hill's 1938 force-velocity curve)
+  # posture at which the disc springs are unloaded (rest lengths, eqs. 5.7-5.9), per subject
   # 1-5: cycle_start (the cycle's first posture), upright (Appendix C's) or mean (the
-  # cycle's mean posture). With upright, subjects 1 and 3 are infeasible at the start of
-  # the cycle (their lumbar spine starts 12-16 deg more flexed than the thorax, which the
-  # T12-L1 disc spring resists beyond what the muscles on L1 can balance); with
-  # cycle_start, subject 2 is infeasible near the onset of flexion. Ipopt reports both.
+  # cycle's mean posture). With upright, subjects 1 and 3 are infeasible at the start of the
+  # cycle (their lumbar spine starts 12-16 deg more flexed than the thorax, which the T12-L1
+  # disc spring resists beyond what the muscles on L1 can balance); with cycle_start,
+  # subject 2 is infeasible near the onset of flexion. Ipopt reports both.
   rest_posture: [cycle_start, upright, cycle_start, cycle_start, cycle_start]
-  project_oblique_force: false  # scale oblique PCSAs by their sagittal fraction (trunkdyn option)
+  project_oblique_force: false # scale oblique PCSAs by their sagittal fraction (trunkdyn option)
 
+# Muscle activations minimising metabolic power (eq. 5.18) subject to the equations of
+# motion (Pyomo + Ipopt; trunkdyn.optimize).
 muscle_forces:
-  scheme: simultaneous          # simultaneous | per-step (the dissertation's)
-  n_steps: 60                   # time steps per 2-s cycle (Appendix B)
-  # Steps each per-step solve looks ahead (trunkdyn choice). 1 is Appendix B's scheme, each
-  # step alone: linked by Newmark's rule under the rate bounds below it is infeasible
-  # within a few steps (subject 1: step 5); subject 1 also fails with 2, subject 5 with
-  # 3, 4 and 6. A step whose window fails is retried with the look-ahead doubled (up to 16).
-  per_step_look_ahead: 8
-  cost_sin_coefficient: 37.0    # W/kg, eq. 5.18 (Appendix B's code has 74/4 = 18.5)
-  cost_cos_coefficient: 55.5    # W/kg, eq. 5.18
-  # Bounds per body (thorax, L1..L5): Appendix B's LB/UB (Sun et al. 2004), mm-based units.
-  y_mm_lower: [-2.0, -3.3, -3.8, -2.9, -1.4, -0.6]
-  y_mm_upper: [6.0, 6.0, 6.0, 6.0, 6.0, 6.0]
-  vy_mm_s_lower: [-9.0, -9.0, -9.0, -9.0, -9.0, -9.0]
-  vy_mm_s_upper: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
-  ay_mm_s2_lower: [-700.0, -700.0, -700.0, -700.0, -700.0, -700.0]
-  ay_mm_s2_upper: [700.0, 700.0, 700.0, 700.0, 700.0, 700.0]
-  z_mm_lower: [5.0, 6.0, 7.0, 6.5, 7.0, 5.5]
-  z_mm_upper: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
-  vz_mm_s_lower: [-5.0, -5.0, -5.0, -5.0, -5.0, -5.0]
-  vz_mm_s_upper: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
-  az_mm_s2_lower: [-100.0, -100.0, -100.0, -100.0, -100.0, -100.0]
-  az_mm_s2_upper: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0]
-  ipopt_tol: 1.0e-08            # Ipopt convergence tolerance (Ipopt's default)
+  scheme: simultaneous     # simultaneous | per-step (the dissertation's)
+  n_steps: 60              # time steps per 2-s cycle (Appendix B)
+  # steps each per-step solve looks ahead (trunkdyn choice). 1 is Appendix B's scheme, each
+  # step alone: linked by Newmark's rule under the rate bounds below it is infeasible within
+  # a few steps (subject 1: step 5); subject 1 also fails with 2, subject 5 with 3, 4 and 6.
+  # A step whose window fails is retried with the look-ahead doubled (up to 16).
+  look_ahead_steps: 8
+  # Coefficients of the metabolic power of eq. 5.18 (Anderson & Pandy 1999).
+  cost:
+    sin_coefficient_W_kg: 37.0 # W/kg, eq. 5.18 (Appendix B's code has 74/4 = 18.5)
+    cos_coefficient_W_kg: 55.5 # W/kg, eq. 5.18 (Appendix B: 111/2)
+  # Bounds per body (thorax, L1..L5): Appendix B's LB/UB (indices 46-81 of its unknown
+  # vector; the physiological ranges of Sun et al. 2004), mm-based units.
+  bounds:
+    y_mm_lower: [-2.0, -3.3, -3.8, -2.9, -1.4, -0.6]
+    y_mm_upper: [6.0, 6.0, 6.0, 6.0, 6.0, 6.0]
+    vy_mm_s_lower: [-9.0, -9.0, -9.0, -9.0, -9.0, -9.0]
+    vy_mm_s_upper: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+    ay_mm_s2_lower: [-700.0, -700.0, -700.0, -700.0, -700.0, -700.0]
+    ay_mm_s2_upper: [700.0, 700.0, 700.0, 700.0, 700.0, 700.0]
+    z_mm_lower: [5.0, 6.0, 7.0, 6.5, 7.0, 5.5]
+    z_mm_upper: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+    vz_mm_s_lower: [-5.0, -5.0, -5.0, -5.0, -5.0, -5.0]
+    vz_mm_s_upper: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
+    az_mm_s2_lower: [-100.0, -100.0, -100.0, -100.0, -100.0, -100.0]
+    az_mm_s2_upper: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0]
+  ipopt_tol: 1.0e-08       # Ipopt convergence tolerance (Ipopt's default)
 
+# Where per-trial work runs (trunkdyn.parallel); results are identical either way.
 compute:
-  # Where per-trial work runs (trunkdyn.parallel); results are identical either way.
-  scheduler_address: null  # null: on this machine; else a running Dask scheduler, e.g.
-                           # tcp://host:8786 (the environment variable TRUNKDYN_SCHEDULER overrides)
-  workers: 2             # worker processes of the local Dask cluster (1 thread each); 0 or 1: in-process
+  # null: on this machine; else a running Dask scheduler, e.g. tcp://host:8786 (the
+  # environment variable TRUNKDYN_SCHEDULER overrides)
+  scheduler_address: null
+  workers: 2               # worker processes of the local Dask cluster (1 thread each); 0 or 1: in-process
