@@ -9,7 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from trunkdyn import kinematics as kin
 from trunkdyn.errors import InputError
-from trunkdyn.synth import SynthParams, simulate_trial, trial_rotations
+from trunkdyn.config import Synth
+from trunkdyn.synth import simulate_trial, trial_rotations
 
 
 def _dataset(t10, s1, fs=100.0):
@@ -27,9 +28,9 @@ def test_euler_angles_match_scipy_zyx():
 
 
 def test_relative_rotation_removes_pelvis_motion():
-    p = SynthParams()
+    p = Synth()
     sim = simulate_trial(p, 2, "before", "asymmetric", "free", 1)
-    t10, s1 = trial_rotations(SynthParams(noise_deg=0.0), sim)
+    t10, s1 = trial_rotations(Synth(noise_deg=0.0), sim)
     ang = kin.lumbar_angles(_dataset(t10, s1))
     lum = Rotation.from_euler("ZYX", sim["lumbar"])
     ref = (lum[0].inv() * lum).as_euler("ZYX")
@@ -44,15 +45,15 @@ def test_appendix_b_variant_equals_relative_only_for_a_still_pelvis():
     mount = Rotation.random(random_state=rng)
     still = mount * Rotation.identity(n)
     ds_still = _dataset((still * lum).as_matrix(), still.as_matrix())
-    np.testing.assert_allclose(kin.lumbar_angles(ds_still, method="appendix_b"),
+    np.testing.assert_allclose(kin.lumbar_angles(ds_still, angles="appendix_b"),
                                kin.lumbar_angles(ds_still), atol=1e-9)
     pelvis = mount * Rotation.from_euler("ZYX", np.column_stack([
         np.linspace(0, 0.4, n), np.zeros(n), 0.2 * np.linspace(0, 1, n)]))
     ds_moving = _dataset((pelvis * lum).as_matrix(), pelvis.as_matrix())
-    diff = np.abs(kin.lumbar_angles(ds_moving, method="appendix_b") - kin.lumbar_angles(ds_moving))
+    diff = np.abs(kin.lumbar_angles(ds_moving, angles="appendix_b") - kin.lumbar_angles(ds_moving))
     assert diff.max() > np.radians(1.0)
     with pytest.raises(InputError, match="unknown angle method"):
-        kin.lumbar_angles(ds_moving, method="nope")
+        kin.lumbar_angles(ds_moving, angles="nope")
 
 
 def test_orthonormalize_projects_to_rotation():
@@ -82,11 +83,11 @@ def test_lowpass_zero_phase_and_cutoff():
         if f == 10.0:
             assert gain == pytest.approx(0.5, abs=0.01)
     with pytest.raises(InputError, match="Nyquist"):
-        kin.lowpass(slow, fs, cutoff=60.0)
+        kin.lowpass(slow, fs, cutoff_hz=60.0)
 
 
 def test_cycle_detection_finds_every_synthetic_cycle():
-    p = SynthParams()
+    p = Synth()
     sim = simulate_trial(p, 3, "before", "symmetric", "constrained", 1)
     flex = kin.lowpass(sim["lumbar"], p.fs_hz)[:, 0]
     bounds = kin.detect_cycles(flex, p.fs_hz)
@@ -108,7 +109,7 @@ def test_select_cycles_needs_thirty():
 def test_resample_span_keeps_ends_and_is_exact_for_cubics():
     s = np.arange(100.0)
     y = np.column_stack([s, (s / 50.0) ** 3])
-    r = kin.resample_span(y, 10, 90, n=6000)
+    r = kin.resample_span(y, 10, 90, n_samples=6000)
     assert r.shape == (6000, 2)
     np.testing.assert_allclose(r[[0, -1], 0], [10, 90])
     u = np.linspace(10, 90, 6000)

@@ -128,7 +128,7 @@ def test_rest_lengths_against_appendix_c():
         assert np.allclose(rest[:, 2], 0.0, atol=1e-12)
         # statics: deflection × k_t = weight above each disc
         above = np.cumsum(s.mass) * an.GRAVITY_M_S2
-        assert np.allclose((rest[:, 1] - s.disc_height) * dk.DISC_PROPERTIES.k_axial, above)
+        assert np.allclose((rest[:, 1] - s.disc_height) * dk.DISC_PROPERTIES.k_axial_N_m, above)
 
 
 def test_rest_lengths_put_the_standing_posture_in_equilibrium():
@@ -181,7 +181,7 @@ def test_energy_is_conserved_without_damping_or_forces():
     since V's gravity datum is arbitrary). With the dampers on, energy must fall."""
     s = an.subject(1)
     rest = stt.rest_lengths(s)
-    undamped = dk.DiscProperties(c_axial=0.0, c_shear=0.0, c_rot=0.0)
+    undamped = dk.DiscProperties(c_axial_N_s_m=0.0, c_shear_N_s_m=0.0, c_rot_N_m_s_rad=0.0)
     model = eom.TrunkModel(s, rest, props=undamped)
     q0 = geo.standing_q(s.disc_height)
     q0[0::3] = np.radians([40, 30, 25, 15, 10, 5])

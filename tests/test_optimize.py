@@ -150,7 +150,7 @@ def test_per_step_scheme_and_warm_start(problem):
     (which also sees ahead)."""
     prob, kin = problem
     part = kin.isel(time=slice(0, 3))
-    step = sc.solve_per_step(prob, part, horizon=1)
+    step = sc.solve_per_step(prob, part, look_ahead_steps=1)
     assert all(s == "Solve_Succeeded" for s in step.status)
     joint = sc.solve_simultaneous(prob, part)
     assert joint.objective <= step.objective + 1e-6
@@ -197,19 +197,19 @@ def test_per_step_look_ahead(problem):
     prob, kin = problem
     part = kin.isel(time=slice(0, 6))
     joint = sc.solve_simultaneous(prob, part)
-    whole = sc.solve_per_step(prob, part, horizon=6)
+    whole = sc.solve_per_step(prob, part, look_ahead_steps=6)
     assert whole.objective == pytest.approx(joint.objective, rel=1e-6)
     assert np.allclose(whole.x[:, prob.pos["alpha"]], joint.x[:, prob.pos["alpha"]],
                        atol=1e-4)
-    short = sc.solve_per_step(prob, part, horizon=3)
+    short = sc.solve_per_step(prob, part, look_ahead_steps=3)
     assert len(short.status) == 6 and all(s == "Solve_Succeeded" for s in short.status)
     assert short.objective >= joint.objective - 1e-6
     ds = sc.to_dataset(prob, short, part, synthetic=True)
     assert ds.attrs["max_eom_residual"] < 1e-6
     v, a = ds["z_dot_m_s"].values, ds["z_ddot_m_s2"].values
     assert np.allclose(v[1:], v[:-1] + prob.dt / 2 * (a[:-1] + a[1:]), atol=1e-9)
-    with pytest.raises(InputError, match="horizon must be at least 1"):
-        sc.solve_per_step(prob, part, horizon=0)
+    with pytest.raises(InputError, match="look-ahead must be at least 1"):
+        sc.solve_per_step(prob, part, look_ahead_steps=0)
 
 
 def test_slsqp_baseline_on_the_penalty(problem):
@@ -220,7 +220,7 @@ def test_slsqp_baseline_on_the_penalty(problem):
 
     prob, kin = problem
     part = kin.isel(time=slice(0, 2))
-    ref = sc.solve_per_step(prob, part, horizon=1)
+    ref = sc.solve_per_step(prob, part, look_ahead_steps=1)
     th, thd, thdd = (part[v].values for v in ("theta", "theta_dot", "theta_ddot"))
     p = sc._params(prob, th[1], thd[1], thdd[1], ref.x[0])
     r = solve_step_penalty(prob, p, sc.predicted_start(prob, ref.x[0], th[1], thd[1]))
@@ -240,6 +240,5 @@ def test_an_infeasible_step_is_an_error_naming_it():
 
 
 def test_bounds_are_checked():
-    bad = fm.Bounds(z_mm=((5.0, 6.0, 7.0, 6.5, 30.0, 5.5), (20.0,) * 6))
-    with pytest.raises(InputError, match="z_mm for L4: lower 30.0 is above upper 20.0"):
-        bad.check()
+    with pytest.raises(ValueError, match="for L4 the lower bound 30.0 is above the upper"):
+        fm.Bounds(z_mm_lower=(5.0, 6.0, 7.0, 6.5, 30.0, 5.5))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 
 import numpy as np
@@ -10,29 +9,29 @@ import pytest
 import xarray as xr
 import yaml
 
-from trunkdyn import pipeline
 from trunkdyn import sensitivity as sens
 from trunkdyn import stability as st
+from trunkdyn.config import DEFAULTS, Synth, load_config
+from trunkdyn.design import cells as conditions
 from trunkdyn.errors import InputError
-from trunkdyn.params import DEFAULTS, load_params
-from trunkdyn.synth import SynthParams, write_cohort
-from trunkdyn.synth.cohort import conditions
+from trunkdyn.stages.sensitivity import sensitivity as sensitivity_stage
+from trunkdyn.stages.trials import trials as trials_stage
+from trunkdyn.synth import write_cohort
 
 # A small grid: 4 settings, 3 (n, Td) pairs.
 GRID = {"dims": [4, 6], "delays_samples": [20, 30], "fit_start_ms": [0],
         "fit_end_ms": [1000, 1500], "grid": False}
+GRID_CONFIG = DEFAULTS.updated({"sensitivity": GRID}).sensitivity
 
 
 def _cohort(root, fatigue_effect: float, n_subjects: int, replicates=(1,)):
     """A SYNTHETIC cohort through the pipeline's `trials` stage; returns the trial dir."""
-    params = load_params()
     trials = [c for c in conditions() if c[3] in replicates]
-    sp = dataclasses.replace(SynthParams(), fatigue_effect=fatigue_effect)
+    sp = Synth(fatigue_effect=fatigue_effect)
     write_cohort(root / "raw", sp, subjects=range(1, n_subjects + 1), trials=trials)
     for s in range(1, n_subjects + 1):
         for f, t, p in sorted({c[:3] for c in trials}):
-            pipeline.trials_stage(root / "raw", f"S{s:02d}", f"{f}_{t}_{p}", root / "trials",
-                                  params)
+            trials_stage(root / "raw", f"S{s:02d}", f"{f}_{t}_{p}", root / "trials", DEFAULTS)
     return root / "trials"
 
 
@@ -47,15 +46,16 @@ def cohorts(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def results(cohorts):
-    stab = DEFAULTS["stability"]
-    return {eff: sens.sensitivity(sens.read_trials(d), GRID, stab) for eff, d in cohorts.items()}
+    stab = DEFAULTS.stability
+    return {eff: sens.sensitivity(sens.read_trials(d), GRID_CONFIG, stab)
+            for eff, d in cohorts.items()}
 
 
 def test_settings_default_first_and_unique():
-    s = sens.settings(GRID, DEFAULTS["stability"])
+    s = sens.settings(GRID_CONFIG, DEFAULTS.stability)
     assert s[0] == sens.Setting(6, 30, 0.0, 1.5)
     assert len(s) == len(set(s)) == 4
-    full = sens.settings(DEFAULTS["sensitivity"], DEFAULTS["stability"])
+    full = sens.settings(DEFAULTS.sensitivity, DEFAULTS.stability)
     assert full[0] == s[0]
     # one-at-a-time (6 + 6 + 3 + 5, the default counted once) and the 6 x 6 grid
     assert len(full) == 1 + 5 + 5 + 2 + 4 + (36 - 11)
@@ -73,9 +73,9 @@ def test_default_setting_reproduces_the_pipeline(results, cohorts):
                pelvis=one["pelvis"], replicate=one["replicate"])
     for k in ds["setting"].values:
         s = ds.sel(setting=k)
-        ref = st.max_lyapunov(one["x"], dt=one["dt"], dim=int(s["dim"]),
-                              delay=int(s["delay_samples"]), theiler=one["theiler"],
-                              fit=(float(s["fit_start_s"]), float(s["fit_end_s"])))
+        ref = st.max_lyapunov(one["x"], dt_s=one["dt"], dim=int(s["dim"]),
+                              delay_samples=int(s["delay_samples"]), theiler_samples=one["theiler"],
+                              fit_s=(float(s["fit_start_s"]), float(s["fit_end_s"])))
         assert float(ds["lambda_max"].sel(setting=k, **sel)) == ref.lambda_max
 
 
@@ -97,8 +97,8 @@ def test_fatigue_effect_full_cohort(tmp_path):
     """Ten subjects: the effect is significant at every setting with 0.6, at none with 0."""
     for eff, expect in ((0.6, True), (0.0, False)):
         d = _cohort(tmp_path / str(eff), eff, 10)
-        summ = sens.summarize(sens.sensitivity(sens.read_trials(d), GRID,
-                                               DEFAULTS["stability"]))
+        summ = sens.summarize(sens.sensitivity(sens.read_trials(d), GRID_CONFIG,
+                                               DEFAULTS.stability))
         assert all(r["survives"] is expect for r in summ["per_setting"]), summ
 
 
@@ -113,18 +113,17 @@ def test_fatigue_effect_full_cohort(tmp_path):
 ])
 def test_bad_grid_names_the_key(key, value, match):
     with pytest.raises(InputError, match=match.replace(".", r"\.")):
-        sens.settings({**GRID, key: value}, DEFAULTS["stability"])
+        DEFAULTS.updated({"sensitivity": {**GRID, key: value}})
 
 
 def test_bad_grid_from_params_yaml(tmp_path):
     path = tmp_path / "params.yaml"
     path.write_text(yaml.safe_dump({"sensitivity": {"dims": [6, 2.5]}}))
     with pytest.raises(InputError, match=r"sensitivity\.dims"):
-        load_params(path)
+        load_config(path)
     path.write_text(yaml.safe_dump({"sensitivity": {"fit_end_ms": [4500]}}))
     with pytest.raises(InputError, match=r"sensitivity\.fit_end_ms"):
-        p = load_params(path)
-        sens.sensitivity_stage(tmp_path / "none", tmp_path / "o.nc", None, p)
+        sensitivity_stage(tmp_path / "none", tmp_path / "o.nc", None, load_config(path))
     assert not (tmp_path / "o.nc").exists()
 
 
@@ -166,5 +165,5 @@ def test_cli_writes_dataset_and_summary(cli, cohorts, tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and "sensitivity.dims" in r.stderr
     assert not (tmp_path / "b.nc").exists()
     again = tmp_path / "again.nc"                                  # identical rerun
-    sens.sensitivity_stage(cohorts[0.6], again, None, load_params(params))
+    sensitivity_stage(cohorts[0.6], again, None, load_config(params))
     assert again.read_bytes() == first

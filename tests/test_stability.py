@@ -38,7 +38,7 @@ def test_nearest_neighbors_is_exact_against_brute_force():
 
 def test_lorenz_lambda_matches_literature(lorenz_x):
     delay = ami_delay(lorenz_x).delay
-    r = max_lyapunov(lorenz_x, dt=0.01, dim=5, delay=delay, horizon=4.0, fit=(0.5, 3.5))
+    r = max_lyapunov(lorenz_x, dt_s=0.01, dim=5, delay_samples=delay, horizon_s=4.0, fit_s=(0.5, 3.5))
     assert r.lambda_max == pytest.approx(LORENZ_LAMBDA, rel=0.05)
     assert r.time.shape == r.divergence.shape == (401,)
     assert r.divergence[-1] > r.divergence[0]
@@ -48,7 +48,7 @@ def test_lorenz_dimension_and_delay(lorenz_x):
     delay = ami_delay(lorenz_x)
     assert delay.criterion == "first minimum"
     # The Lorenz attractor (fractal dimension 2.06) needs 3 delay coordinates.
-    assert fnn_dimension(lorenz_x, delay=delay.delay).dimension == 3
+    assert fnn_dimension(lorenz_x, delay_samples=delay.delay).dimension == 3
 
 
 def test_noisy_periodic_signal_has_lambda_near_zero():
@@ -66,7 +66,7 @@ def test_agrees_with_nolds_lyap_r(lorenz_x):
         import nolds
     x = lorenz_x[:3000]
     w = mean_period(x)
-    ours = max_lyapunov(x, dt=0.01, dim=6, delay=12, theiler=w, horizon=1.0, fit=(0, 1.0))
+    ours = max_lyapunov(x, dt_s=0.01, dim=6, delay_samples=12, theiler_samples=w, horizon_s=1.0, fit_s=(0, 1.0))
     ref, (ks, curve, _) = nolds.lyap_r(x, emb_dim=6, lag=12, min_tsep=w, tau=0.01,
                                        trajectory_len=101, fit="poly", fit_offset=0,
                                        debug_data=True)
@@ -103,7 +103,7 @@ def test_fnn_of_a_limit_cycle_is_two():
     x = np.sin(2 * np.pi * t / period) + 0.5 * np.sin(4 * np.pi * t / period + 1)
     frac = fnn(x, 25)
     assert frac[0] > 0.5          # one coordinate cannot unfold a loop
-    assert fnn_dimension(x, delay=25).dimension == 2
+    assert fnn_dimension(x, delay_samples=25).dimension == 2
 
 
 @pytest.mark.parametrize("bad, message", [
@@ -119,9 +119,9 @@ def test_bad_series_raise_specific_errors(bad, message):
 def test_bad_parameters_raise():
     x = np.sin(np.arange(6000) / 30.0) + np.random.default_rng(0).normal(0, .01, 6000)
     with pytest.raises(InputError, match="fit window"):
-        max_lyapunov(x, fit=(1.0, 0.5))
+        max_lyapunov(x, fit_s=(1.0, 0.5))
     with pytest.raises(InputError, match="after the horizon"):
-        max_lyapunov(x, horizon=1.0, fit=(0, 1.5))
+        max_lyapunov(x, horizon_s=1.0, fit_s=(0, 1.5))
     with pytest.raises(InputError, match="integer"):
         max_lyapunov(x, dim=0)
     with pytest.raises(InputError, match="shorter than the embedding"):
@@ -131,7 +131,7 @@ def test_bad_parameters_raise():
 def test_lambda_per_cycle_and_dataset():
     rng = np.random.default_rng(1)
     x = np.sin(np.arange(6000) * 2 * np.pi / 300) + 0.05 * rng.standard_normal(6000)
-    r = max_lyapunov(x, cycle_period=2.0)
+    r = max_lyapunov(x, cycle_period_s=2.0)
     assert r.lambda_per_cycle == pytest.approx(2.0 * r.lambda_max)
     ds = r.to_dataset()
     assert ds["divergence"].dims == ("lag_time",)
@@ -153,8 +153,8 @@ def test_ami_delay_early_stop_equals_full_search(lorenz_x):
 
 
 def test_fnn_early_stop_gives_the_same_dimension(lorenz_x):
-    full = fnn_dimension(lorenz_x, delay=18)
-    fast = fnn_dimension(lorenz_x, delay=18, full_curve=False)
+    full = fnn_dimension(lorenz_x, delay_samples=18)
+    fast = fnn_dimension(lorenz_x, delay_samples=18, full_curve=False)
     assert fast.dimension == full.dimension
     k = fast.dimension
     np.testing.assert_array_equal(fast.fraction[:k], full.fraction[:k])

@@ -7,7 +7,9 @@ import hashlib
 import numpy as np
 
 from trunkdyn.io import read_sensor_export
-from trunkdyn.synth import SynthParams, conditions, true_lambda, write_cohort
+from trunkdyn.config import Synth
+from trunkdyn.design import cells as conditions
+from trunkdyn.synth import true_lambda, write_cohort
 
 
 def _digest(path):
@@ -16,13 +18,13 @@ def _digest(path):
 
 def test_same_seed_same_bytes_and_trial_independence(tmp_path):
     trial = [("before", "symmetric", "free", 2)]
-    a = write_cohort(tmp_path / "a", SynthParams(), subjects=[4], trials=trial)
-    write_cohort(tmp_path / "b", SynthParams(), subjects=[3, 4],
+    a = write_cohort(tmp_path / "a", Synth(), subjects=[4], trials=trial)
+    write_cohort(tmp_path / "b", Synth(), subjects=[3, 4],
                      trials=conditions())  # more trials around it
     pa = tmp_path / "a" / a[0]["path"]
     pb = tmp_path / "b" / a[0]["path"]
     assert _digest(pa) == _digest(pb)
-    c = write_cohort(tmp_path / "c", SynthParams(seed=1), subjects=[4], trials=trial)
+    c = write_cohort(tmp_path / "c", Synth(seed=1), subjects=[4], trials=trial)
     assert _digest(tmp_path / "c" / c[0]["path"]) != _digest(pa)
 
 
@@ -36,7 +38,7 @@ def test_files_are_labelled_synthetic(synth_trial):
 
 
 def test_design_and_fatigue_ground_truth():
-    p = SynthParams()
+    p = Synth()
     assert len(conditions()) == 16
     for s in range(1, 11):
         for task in ("symmetric", "asymmetric"):

@@ -32,7 +32,7 @@ own first frame, takes each sensor's Euler angles and uses the norm of their dif
 ``LA = sqrt((Z1-Z2)² + (Y1-Y2)² + (X1-X2)²)``. Euler angles do not subtract like vectors,
 so this equals the relative-rotation angles only when the pelvis (S1) hardly rotates or
 the rotations are about one axis; with 20-30° of pelvic rotation in free-standing trials
-the two differ by up to a few degrees. ``method="appendix_b"`` reproduces it.
+the two differ by up to a few degrees. ``angles="appendix_b"`` reproduces it.
 """
 
 from __future__ import annotations
@@ -44,29 +44,21 @@ import xarray as xr
 from scipy import signal
 from scipy.interpolate import CubicSpline
 
+from .config import DEFAULTS
 from .errors import InputError
 
 __all__ = [
-    "FILTER_CUTOFF_HZ", "FILTER_ORDER", "DROP_FIRST", "DROP_LAST", "KEEP_CYCLES",
-    "RESAMPLE_LENGTH", "CYCLE_PERIOD_S", "CYCLE_TOLERANCE",
+    "CYCLE_TOLERANCE",
     "orthonormalize", "lumbar_rotation", "sensor_rotation", "euler_angles", "lumbar_angles",
     "lowpass", "detect_cycles", "select_cycles", "resample_span", "angle_norm",
     "Preprocessed", "preprocess",
 ]
 
-#: Low-pass cut-off, Hz (Chapter 3: "10 Hz, low-pass, 2nd-order Butterworth filter").
-FILTER_CUTOFF_HZ = 10.0
-#: Filter order (Chapter 3, and Appendix B ``butter(2, fc/fn)``).
-FILTER_ORDER = 2
-#: Cycles dropped at the start and end; cycles kept (Chapter 3: "The first five and last
-#: five cycles of each trial were removed"; "6000 data points per 20 movement cycles").
-DROP_FIRST = 5
-DROP_LAST = 5
-KEEP_CYCLES = 20
-#: Samples of the resampled 20 cycles (Chapter 3; Appendix B ``xx = 1:6000``).
-RESAMPLE_LENGTH = 6000
-#: Metronome period, s (Chapter 3: "30 flexion cycles per minute").
-CYCLE_PERIOD_S = 2.0
+#: Defaults of the preprocessing: the study's ``preprocess`` section
+#: (:class:`trunkdyn.config.Preprocess`; Chapter 3: "10 Hz, low-pass, 2nd-order Butterworth
+#: filter"; "The first five and last five cycles of each trial were removed"; "6000 data
+#: points per 20 movement cycles"; "30 flexion cycles per minute").
+_P = DEFAULTS.preprocess
 #: A cycle whose duration differs from the median cycle by more than this fraction is
 #: reported as outside tolerance (a trunkdyn choice: half-beat errors are 25 %).
 CYCLE_TOLERANCE = 0.25
@@ -107,46 +99,46 @@ def euler_angles(r: np.ndarray) -> np.ndarray:
     return np.stack([z, y, x], axis=-1)
 
 
-def lumbar_angles(ds: xr.Dataset, *, method: str = "relative") -> np.ndarray:
+def lumbar_angles(ds: xr.Dataset, *, angles: str = _P.angles) -> np.ndarray:
     """Lumbar Euler angles (time, 3) in rad from a two-sensor recording.
 
-    ``method="relative"`` (default): angles of the T10-relative-to-S1 rotation.
-    ``method="appendix_b"``: each sensor's angles relative to its own first frame,
+    ``angles="relative"`` (default): angles of the T10-relative-to-S1 rotation.
+    ``angles="appendix_b"``: each sensor's angles relative to its own first frame,
     differenced (T10 − S1), as the dissertation's code does (see module docstring).
     """
     t10 = ds["rotation"].sel(sensor="T10").values
     s1 = ds["rotation"].sel(sensor="S1").values
-    if method == "relative":
+    if angles == "relative":
         return euler_angles(lumbar_rotation(t10, s1))
-    if method == "appendix_b":
+    if angles == "appendix_b":
         return euler_angles(sensor_rotation(t10)) - euler_angles(sensor_rotation(s1))
-    raise InputError(f"unknown angle method {method!r}; use 'relative' or 'appendix_b'")
+    raise InputError(f"unknown angle method {angles!r}; use 'relative' or 'appendix_b'")
 
 
-def lowpass(x: np.ndarray, fs: float, *, cutoff: float = FILTER_CUTOFF_HZ,
-            order: int = FILTER_ORDER, axis: int = 0) -> np.ndarray:
+def lowpass(x: np.ndarray, fs_hz: float, *, cutoff_hz: float = _P.cutoff_hz,
+            order: int = _P.order, axis: int = 0) -> np.ndarray:
     """Zero-phase Butterworth low-pass (``scipy.signal.butter`` + ``filtfilt``), as Appendix B.
 
     Parameters
     ----------
     x : array
         Signal(s), filtered along ``axis``.
-    fs : float
+    fs_hz : float
         Sampling rate, Hz.
-    cutoff : float
+    cutoff_hz : float
         Cut-off, Hz (default 10 Hz, Chapter 3).
     order : int
         Order of the filter design (default 2; ``filtfilt`` doubles the effective order).
     """
-    if not 0 < cutoff < fs / 2:
-        raise InputError(f"filter cut-off {cutoff:g} Hz must lie between 0 and the Nyquist "
-                         f"frequency {fs / 2:g} Hz")
-    b, a = signal.butter(order, cutoff / (fs / 2))
+    if not 0 < cutoff_hz < fs_hz / 2:
+        raise InputError(f"filter cut-off {cutoff_hz:g} Hz must lie between 0 and the Nyquist "
+                         f"frequency {fs_hz / 2:g} Hz")
+    b, a = signal.butter(order, cutoff_hz / (fs_hz / 2))
     return signal.filtfilt(b, a, x, axis=axis)
 
 
-def detect_cycles(flexion: np.ndarray, fs: float, *, period: float = CYCLE_PERIOD_S
-                  ) -> np.ndarray:
+def detect_cycles(flexion: np.ndarray, fs_hz: float, *,
+                  cycle_period_s: float = _P.cycle_period_s) -> np.ndarray:
     """Sample indices of the upright instants (flexion minima) that bound each cycle.
 
     Replaces Appendix B's manual ``ginput`` picking of minima. A minimum must be at least
@@ -162,13 +154,13 @@ def detect_cycles(flexion: np.ndarray, fs: float, *, period: float = CYCLE_PERIO
     span = np.percentile(f, 95) - np.percentile(f, 5)
     if not np.isfinite(span) or span <= 0:
         raise InputError("the flexion angle does not vary: no movement cycles to detect")
-    minima, _ = signal.find_peaks(-f, distance=max(1, int(0.5 * period * fs)),
+    minima, _ = signal.find_peaks(-f, distance=max(1, int(0.5 * cycle_period_s * fs_hz)),
                                   prominence=span / 3.0)
     return minima
 
 
-def select_cycles(bounds: np.ndarray, *, drop_first: int = DROP_FIRST,
-                  keep: int = KEEP_CYCLES, drop_last: int = DROP_LAST,
+def select_cycles(bounds: np.ndarray, *, drop_first: int = _P.drop_first,
+                  keep: int = _P.keep, drop_last: int = _P.drop_last,
                   source: str | None = None) -> tuple[int, int]:
     """First and last sample of the kept cycles (Chapter 3: drop 5, keep 20, drop 5)."""
     n_cycles = len(bounds) - 1
@@ -180,16 +172,16 @@ def select_cycles(bounds: np.ndarray, *, drop_first: int = DROP_FIRST,
     return int(bounds[drop_first]), int(bounds[drop_first + keep])
 
 
-def resample_span(y: np.ndarray, start: int, stop: int, n: int = RESAMPLE_LENGTH
+def resample_span(y: np.ndarray, start: int, stop: int, n_samples: int = _P.n_samples
                   ) -> np.ndarray:
-    """Cubic-spline resampling of ``y[start..stop]`` (inclusive) to ``n`` samples.
+    """Cubic-spline resampling of ``y[start..stop]`` (inclusive) to ``n_samples`` samples.
 
     Uniform over the whole span, as Appendix B's ``spline`` calls: every cycle is not
     stretched to the same length, so cycle-to-cycle duration variation is kept.
     """
     seg = np.asarray(y[start:stop + 1], float)
     s = np.arange(seg.shape[0], dtype=float)
-    return CubicSpline(s, seg, axis=0)(np.linspace(0.0, s[-1], n))
+    return CubicSpline(s, seg, axis=0)(np.linspace(0.0, s[-1], n_samples))
 
 
 def angle_norm(angles: np.ndarray) -> np.ndarray:
@@ -203,12 +195,12 @@ class Preprocessed:
 
     Attributes
     ----------
-    x : ndarray (RESAMPLE_LENGTH,)
+    x : ndarray (n_samples,)
         Norm of the three lumbar angles over the kept cycles, rad, resampled.
     span_s : float
         Duration of the kept cycles in the recording, s. The stability analysis uses the
         dissertation's nominal interval of 1/150 s per resampled sample instead
-        (:data:`trunkdyn.stability.DT_S`).
+        (``stability.dt_s`` of :class:`trunkdyn.config.Stability`).
     angles : ndarray (time, 3)
         Filtered lumbar angles at the recording rate, rad.
     time : ndarray (time,)
@@ -233,7 +225,7 @@ class Preprocessed:
     kept: tuple
     cycle_durations: np.ndarray
     outside_tolerance: list = field(default_factory=list)
-    keep: int = KEEP_CYCLES
+    keep: int = _P.keep
 
     def summary(self) -> dict:
         """JSON-ready summary of the preprocessing."""
@@ -249,27 +241,29 @@ class Preprocessed:
         }
 
 
-def preprocess(ds: xr.Dataset, *, method: str = "relative", cutoff: float = FILTER_CUTOFF_HZ,
-               order: int = FILTER_ORDER, drop_first: int = DROP_FIRST, keep: int = KEEP_CYCLES,
-               drop_last: int = DROP_LAST, n_samples: int = RESAMPLE_LENGTH,
-               period: float = CYCLE_PERIOD_S, tolerance: float = CYCLE_TOLERANCE
-               ) -> Preprocessed:
+def preprocess(ds: xr.Dataset, *, angles: str = _P.angles, cutoff_hz: float = _P.cutoff_hz,
+               order: int = _P.order, drop_first: int = _P.drop_first, keep: int = _P.keep,
+               drop_last: int = _P.drop_last, n_samples: int = _P.n_samples,
+               cycle_period_s: float = _P.cycle_period_s,
+               tolerance: float = CYCLE_TOLERANCE) -> Preprocessed:
     """Run the Chapter 3 preprocessing on a recording from :mod:`trunkdyn.io`.
 
-    Angles (``method``) → low-pass (``cutoff``, ``order``) → cycles (drop/keep) →
-    resample (``n_samples``) → norm. Parameters default to the dissertation's values.
+    Angles (``angles``) → low-pass (``cutoff_hz``, ``order``) → cycles (drop/keep, detected
+    with the metronome period ``cycle_period_s``) → resample (``n_samples``) → norm. The
+    keyword arguments are the fields of :class:`trunkdyn.config.Preprocess` (and default to
+    them, the dissertation's values): ``config.preprocess.feed(preprocess, ds)``.
     """
     fs = float(ds.attrs.get("sampling_rate_hz", 100.0))
     source = ds.attrs.get("source")
     time = ds["time"].values
-    angles = lowpass(lumbar_angles(ds, method=method), fs, cutoff=cutoff, order=order)
-    bounds = detect_cycles(angles[:, 0], fs, period=period)
+    filtered = lowpass(lumbar_angles(ds, angles=angles), fs, cutoff_hz=cutoff_hz, order=order)
+    bounds = detect_cycles(filtered[:, 0], fs, cycle_period_s=cycle_period_s)
     start, stop = select_cycles(bounds, drop_first=drop_first, keep=keep,
                                 drop_last=drop_last, source=source)
     durations = np.diff(time[bounds]) if len(bounds) > 1 else np.array([])
     med = np.median(durations) if durations.size else np.nan
     outside = [int(k) for k in np.flatnonzero(np.abs(durations - med) > tolerance * med)]
-    x = angle_norm(resample_span(angles, start, stop, n_samples))
-    return Preprocessed(x=x, span_s=float(time[stop] - time[start]), angles=angles, time=time,
+    x = angle_norm(resample_span(filtered, start, stop, n_samples))
+    return Preprocessed(x=x, span_s=float(time[stop] - time[start]), angles=filtered, time=time,
                         bounds=bounds, kept=(start, stop), cycle_durations=durations,
                         outside_tolerance=outside, keep=keep)

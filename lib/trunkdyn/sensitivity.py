@@ -32,7 +32,6 @@ Theiler window, same computation); the output records whether it does.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,25 +40,15 @@ import xarray as xr
 
 from . import __version__
 from . import stability as st
+from .config import Sensitivity, Stability
+from .design import ALPHA, FACTORS, LEVELS
 from .errors import InputError
+from .io.trials import read_trial_series, trial_files
 from .parallel import map_items
-from .stats import ALPHA, FACTORS, LEVELS, rm_anova
+from .stats import rm_anova
 
-__all__ = ["Setting", "DEFAULT_DIMS", "DEFAULT_DELAYS_SAMPLES", "DEFAULT_FIT_START_MS",
-           "DEFAULT_FIT_END_MS", "check_grid", "settings", "fit_slope", "read_trials",
-           "trial_lambdas", "sensitivity", "summarize", "FAMILIES", "one_at_a_time",
-           "fatigue_table", "grid_table", "sensitivity_stage"]
-
-#: Embedding dimensions examined, one at a time around n = 6: Chapter 3's trials had FNN
-#: dimensions "ranged from 3 to 7"; 8 is one beyond.
-DEFAULT_DIMS = (3, 4, 5, 6, 7, 8)
-#: Delays examined, samples at 1/150 s (67-667 ms) around Td = 30 (200 ms, Chapter 3); 100
-#: is near the AMI first minimum of the SYNTHETIC trials (88-116 samples).
-DEFAULT_DELAYS_SAMPLES = (10, 20, 30, 40, 60, 100)
-#: Starts of the fit window, ms, with the default end (Appendix B fits 0-1.5 s).
-DEFAULT_FIT_START_MS = (0, 250, 500)
-#: Ends of the fit window, ms, with the default start (within the 4-s horizon).
-DEFAULT_FIT_END_MS = (500, 1000, 1500, 2000, 3000)
+__all__ = ["Setting", "settings", "read_trials", "trial_lambdas", "sensitivity", "summarize",
+           "FAMILIES", "one_at_a_time", "fatigue_table", "grid_table"]
 
 _DIMS = ("subject", "fatigue", "task", "pelvis", "replicate")
 
@@ -79,148 +68,62 @@ class Setting:
                 f"{self.fit_end_s:g} s")
 
 
-def check_grid(section: dict, stability: dict) -> dict:
-    """Check the ``sensitivity`` section against the ``stability`` section.
-
-    Returns the section with the fit windows in seconds (``fit_start_s``, ``fit_end_s``).
-
-    Raises
-    ------
-    InputError
-        Naming the key: an embedding dimension below 2, a delay below 1 sample, a fit
-        window start below 0 or not before the default end, a fit window end not after
-        the default start or beyond ``stability.horizon_s``, an empty list.
-    """
-    horizon = float(stability["horizon_s"])
-    f0, f1 = (float(v) for v in stability["fit_s"])
-    for key in ("dims", "delays_samples", "fit_start_ms", "fit_end_ms"):
-        values = section.get(key)
-        if not isinstance(values, (list, tuple)) or not values:
-            raise InputError(f"parameter 'sensitivity.{key}' must be a non-empty list")
-        if any(isinstance(v, bool) or int(v) != v for v in values):
-            raise InputError(f"parameter 'sensitivity.{key}' must hold whole numbers, "
-                             f"got {list(values)}")
-    for n in section["dims"]:
-        if n < 2:
-            raise InputError(f"parameter 'sensitivity.dims': embedding dimension {n} is "
-                             "below 2 (a delay embedding needs at least two coordinates)")
-    for td in section["delays_samples"]:
-        if td < 1:
-            raise InputError(f"parameter 'sensitivity.delays_samples': delay {td} samples "
-                             "is below 1")
-    for ms in section["fit_start_ms"]:
-        if not 0 <= ms / 1000 < f1:
-            raise InputError(f"parameter 'sensitivity.fit_start_ms': {ms} ms is outside "
-                             f"[0, {f1:g} s) (the fit window must start at or after 0 and "
-                             f"before the default end stability.fit_s[1])")
-    for ms in section["fit_end_ms"]:
-        if not f0 < ms / 1000 <= horizon + 1e-9:
-            raise InputError(f"parameter 'sensitivity.fit_end_ms': {ms} ms is outside "
-                             f"({f0:g} s, {horizon:g} s] (after the default start "
-                             f"stability.fit_s[0], within the horizon stability.horizon_s)")
-    if not isinstance(section.get("grid", False), bool):
-        raise InputError("parameter 'sensitivity.grid' must be true or false")
-    out = dict(section)
-    out["fit_start_s"] = [ms / 1000 for ms in section["fit_start_ms"]]
-    out["fit_end_s"] = [ms / 1000 for ms in section["fit_end_ms"]]
-    return out
-
-
-def settings(section: dict, stability: dict) -> list[Setting]:
-    """The settings to examine, the default first, each once (order of the lists)."""
-    g = check_grid(section, stability)
-    n0, td0 = int(stability["dim"]), int(stability["delay_samples"])
-    f0, f1 = (float(v) for v in stability["fit_s"])
+def settings(section: Sensitivity, stability: Stability) -> list[Setting]:
+    """The settings to examine, the default (``stability``'s n, Td and fit window) first,
+    each once, in the order of the lists of ``section``. Both sections are checked
+    against each other by :class:`trunkdyn.config.Config`."""
+    n0, td0 = stability.dim, stability.delay_samples
+    f0, f1 = stability.fit_s
     out = [Setting(n0, td0, f0, f1)]
-    out += [Setting(int(n), td0, f0, f1) for n in g["dims"]]
-    out += [Setting(n0, int(td), f0, f1) for td in g["delays_samples"]]
-    out += [Setting(n0, td0, s, f1) for s in g["fit_start_s"]]
-    out += [Setting(n0, td0, f0, e) for e in g["fit_end_s"]]
-    if g.get("grid", False):
-        out += [Setting(int(n), int(td), f0, f1) for n in g["dims"]
-                for td in g["delays_samples"]]
-    seen, unique = set(), []
-    for s in out:
-        if s not in seen:
-            seen.add(s)
-            unique.append(s)
-    return unique
+    out += [Setting(n, td0, f0, f1) for n in section.dims]
+    out += [Setting(n0, td, f0, f1) for td in section.delays_samples]
+    out += [Setting(n0, td0, ms / 1000, f1) for ms in section.fit_start_ms]
+    out += [Setting(n0, td0, f0, ms / 1000) for ms in section.fit_end_ms]
+    if section.grid:
+        out += [Setting(n, td, f0, f1) for n in section.dims for td in section.delays_samples]
+    return list(dict.fromkeys(out))
 
 
-def fit_slope(time: np.ndarray, curve: np.ndarray, fit: tuple, dt: float) -> float:
-    """Least-squares slope of a divergence curve over ``fit`` (s), as in ``max_lyapunov``.
-
-    The window holds samples ``ceil(fit[0]/dt) .. floor(fit[1]/dt)``; non-finite points
-    (steps where every pair coincides) are left out. Gives the same number as
-    :func:`trunkdyn.stability.max_lyapunov` for the same curve and window.
-    """
-    k0 = int(np.ceil(fit[0] / dt - 1e-9))
-    k1 = int(np.floor(fit[1] / dt + 1e-9))
-    if k1 >= curve.size:
-        raise InputError(f"fit window {fit} s runs past the divergence curve of "
-                         f"{(curve.size - 1) * dt:g} s")
-    sel = slice(k0, k1 + 1)
-    ok = np.isfinite(curve[sel])
-    if ok.sum() < 2:
-        raise InputError(f"divergence curve is not finite over the fit window {fit} s")
-    slope, _ = np.polyfit(time[sel][ok], curve[sel][ok], 1)
-    return float(slope)
-
-
-def trial_lambdas(x: np.ndarray, setting_list, *, theiler: int, dt: float,
-                  horizon: float) -> np.ndarray:
-    """λmax (1/s) of one series for every setting; each (n, Td) is embedded once."""
+def trial_lambdas(x: np.ndarray, setting_list, *, theiler_samples: int, dt_s: float,
+                  horizon_s: float) -> np.ndarray:
+    """λmax (1/s) of one series for every setting; each (n, Td) is embedded once and its
+    divergence curve fitted over every window (:func:`trunkdyn.stability.fit_slope`)."""
     out = np.empty(len(setting_list))
     groups: dict = {}
     for k, s in enumerate(setting_list):
         groups.setdefault((s.dim, s.delay), []).append(k)
     for (dim, delay), idx in groups.items():
         first = setting_list[idx[0]]
-        res = st.max_lyapunov(x, dt=dt, dim=dim, delay=delay, theiler=theiler,
-                              horizon=horizon, fit=(first.fit_start_s, first.fit_end_s),
-                              cycle_period=1.0)
+        res = st.max_lyapunov(x, dt_s=dt_s, dim=dim, delay_samples=delay,
+                              theiler_samples=theiler_samples, horizon_s=horizon_s,
+                              fit_s=(first.fit_start_s, first.fit_end_s), cycle_period_s=1.0)
         for k in idx:
             s = setting_list[k]
-            out[k] = fit_slope(res.time, res.divergence, (s.fit_start_s, s.fit_end_s), dt)
+            out[k] = st.fit_slope(res.time, res.divergence, (s.fit_start_s, s.fit_end_s),
+                                  dt_s)[0]
     return out
 
 
 def read_trials(trial_dir, *, subjects=None, conditions=None) -> list[dict]:
-    """The stored series of every trial: ``<trial_dir>/<subject>/<condition>_r<k>.nc``.
+    """The stored series of every trial: ``<trial_dir>/<subject>/<condition>_r<k>.nc``
+    (:func:`trunkdyn.io.trials.read_trial_series`).
 
     With ``subjects`` and ``conditions`` (``params.yaml``'s ``cohort``) exactly those
     trials are read and a missing one is an error; otherwise every ``*/*.nc``.
     """
-    from .pipeline import parse_trial_name, trial_files
-
-    files = trial_files(trial_dir, subjects, conditions)
-    trials = []
-    for f in files:
-        with xr.open_dataset(f, engine="scipy") as ds:
-            if "x" not in ds or "theiler_samples" not in ds.attrs:
-                raise InputError("holds no preprocessed series x and Theiler window "
-                                 "(not a `trunkdyn trials` output)", source=str(f))
-            trials.append({
-                "path": str(f), "subject": str(ds.attrs.get("subject", f.parent.name)),
-                **parse_trial_name(ds.attrs.get("condition", f.stem)),
-                "x": np.asarray(ds["x"].values, float),
-                "theiler": int(ds.attrs["theiler_samples"]),
-                "dt": float(ds.attrs["dt_s"]),
-                "stored_lambda_max": float(ds["lambda_max"]) if "lambda_max" in ds else np.nan,
-                "synthetic": int(ds.attrs.get("synthetic", 0)),
-            })
-    return trials
+    return [read_trial_series(f) for f in trial_files(trial_dir, subjects, conditions)]
 
 
 def _one_trial(args):
     x, setting_list, theiler, dt, horizon, path = args
     try:
-        return trial_lambdas(x, setting_list, theiler=theiler, dt=dt, horizon=horizon)
+        return trial_lambdas(x, setting_list, theiler_samples=theiler, dt_s=dt,
+                             horizon_s=horizon)
     except InputError as exc:
         raise InputError(exc.problem, source=path) from None
 
 
-def sensitivity(trials: list[dict], section: dict, stability: dict, *,
+def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, *,
                 workers: int = 1, scheduler_address: str | None = None,
                 progress: bool = False) -> xr.Dataset:
     """λmax of every trial under every setting, and the ANOVA of each setting.
@@ -229,10 +132,10 @@ def sensitivity(trials: list[dict], section: dict, stability: dict, *,
     ----------
     trials : list of dict
         From :func:`read_trials`.
-    section : dict
-        The ``sensitivity`` section of the parameters (grids).
-    stability : dict
-        The ``stability`` section: default n, Td, fit window and the horizon.
+    section : trunkdyn.config.Sensitivity
+        The grids.
+    stability : trunkdyn.config.Stability
+        The default n, Td, fit window and the horizon.
     workers, scheduler_address, progress
         Where the trials are computed (:func:`trunkdyn.parallel.map_items`); results do
         not depend on it.
@@ -254,7 +157,7 @@ def sensitivity(trials: list[dict], section: dict, stability: dict, *,
     if len(dts) != 1:
         raise InputError(f"trials were resampled with different dt_s ({sorted(dts)})")
     dt = dts.pop()
-    horizon = float(stability["horizon_s"])
+    horizon = stability.horizon_s
     jobs = [(t["x"], setting_list, t["theiler"], dt, horizon, t["path"]) for t in trials]
     lams = map_items(_one_trial, jobs, scheduler_address=scheduler_address, workers=workers,
                      progress=progress, label="sensitivity")
@@ -425,27 +328,3 @@ def grid_table(ds: xr.Dataset, var: str = "F", effect: str = "fatigue") -> pd.Da
     df = pd.DataFrame({"n": sub["dim"].values, "Td": sub["delay_samples"].values,
                        var: sub[var].sel(effect=effect).values})
     return df.pivot(index="n", columns="Td", values=var)
-
-
-def sensitivity_stage(trial_dir, out_nc, summary_json, params: dict, *,
-                      workers: int = 1) -> dict:
-    """The DVC stage: read the trials of ``cohort``, analyse, write netCDF and JSON."""
-    from .pipeline import write_netcdf
-    from .io.atomic import write_text_atomic
-
-    section, stability = params["sensitivity"], params["stability"]
-    settings(section, stability)                      # bad grid: error before any work
-    cohort = params["cohort"]
-    trials = read_trials(trial_dir, subjects=cohort["subjects"],
-                         conditions=cohort["conditions"])
-    from .parallel import compute_options, show_progress
-
-    ds = sensitivity(trials, section, stability, workers=workers,
-                     scheduler_address=compute_options(params)["scheduler_address"],
-                     progress=show_progress())
-    summ = summarize(ds)
-    text = json.dumps(summ, indent=2) + "\n"
-    write_netcdf(ds, out_nc)
-    if summary_json is not None:
-        write_text_atomic(summary_json, text)
-    return summ

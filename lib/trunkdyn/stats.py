@@ -16,18 +16,11 @@ import numpy as np
 import pandas as pd
 from scipy import stats as _st
 
+from .design import ALPHA, FACTORS, LEVELS
 from .errors import InputError
 
 __all__ = ["FACTORS", "LEVELS", "ALPHA", "read_trials", "rm_anova", "cell_summary",
-           "tukey_interaction", "matches_printed"]
-
-#: Within-subject factors, in the order of the design.
-FACTORS = ("fatigue", "task", "pelvis")
-#: Their levels.
-LEVELS = {"fatigue": ("before", "after"), "task": ("symmetric", "asymmetric"),
-          "pelvis": ("constrained", "free")}
-#: Significance level (Chapter 3: "a significance level of α < 0.05").
-ALPHA = 0.05
+           "tukey_interaction", "matches_printed", "effects_table"]
 
 _REQUIRED = ("subject",) + FACTORS
 
@@ -100,6 +93,13 @@ def rm_anova(df: pd.DataFrame, dv: str, *, within=FACTORS) -> pd.DataFrame:
                                 "Pr > F": "p"})
     out.index.name = "effect"
     return out[["F", "df_num", "df_den", "p"]]
+
+
+def effects_table(table: pd.DataFrame) -> dict:
+    """The ANOVA table of :func:`rm_anova` as JSON-ready
+    ``{effect: {"F", "p", "df_num", "df_den"}}``."""
+    return {eff: {"F": float(r.F), "p": float(r.p), "df_num": int(r.df_num),
+                  "df_den": int(r.df_den)} for eff, r in table.iterrows()}
 
 
 def cell_summary(df: pd.DataFrame, dv: str, by) -> pd.DataFrame:

@@ -16,10 +16,9 @@ Written once for any arithmetic backend (``ops`` = ``numpy``, ``sympy``,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from ..config import DEFAULTS, HillParameters
 from . import geometry as geo
 
 __all__ = ["HillParameters", "HILL", "path_points", "path_jacobians", "path_length",
@@ -27,22 +26,14 @@ __all__ = ["HillParameters", "HILL", "path_points", "path_jacobians", "path_leng
            "unit_generalized_forces"]
 
 
-@dataclass(frozen=True)
-class HillParameters:
-    """Constants of the Hill-type muscle of eq. 5.10."""
-
-    #: Pa, maximal muscle stress (46 N/cm²; Gardner-Morse et al. 1995, eq. 5.10).
-    stress_Pa: float = 46e4
-    #: dimensionless stiffness gain q of K = qF/L (Figure 5.5). The dissertation does not
-    #: print it; 10 is the value of Cholewicki & McGill (1996), whose muscle model it adopts.
-    stiffness_gain: float = 10.0
-    #: s, damping gain c of C = cF/L. Not printed in the dissertation; 0.5 s is the slope
-    #: of Hill's (1938) force–velocity relation at zero velocity, dF/dv = −(1 + a/F₀)F₀/b,
-    #: with a/F₀ = 0.25 and v_max = 10 L_o/s (b = 2.5 L_o/s; Winter 2005, Ch. 9).
-    damping_gain_s: float = 0.5
-
-
-HILL = HillParameters()
+#: The study's muscle constants (``model.hill`` of params.yaml,
+#: :class:`trunkdyn.config.HillParameters`): maximal stress 46 N/cm² (Gardner-Morse et al.
+#: 1995, eq. 5.10); stiffness gain q of K = qF/L (Figure 5.5), not printed in the
+#: dissertation, 10 as in Cholewicki & McGill (1996), whose muscle model it adopts; damping
+#: gain c of C = cF/L, not printed, 0.5 s, the slope of Hill's (1938) force–velocity
+#: relation at zero velocity, dF/dv = −(1 + a/F₀)F₀/b, with a/F₀ = 0.25 and v_max = 10 L_o/s
+#: (b = 2.5 L_o/s; Winter 2005, Ch. 9).
+HILL: HillParameters = DEFAULTS.model.hill
 
 
 def path_points(q, heights, bodies, local, ops=np) -> list[tuple]:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import DEFAULTS
 from ..errors import InputError
 
 __all__ = [
@@ -39,9 +40,10 @@ DISC_STANDING_HEIGHT_M: dict[str, float] = {
     "L5-S1": 9e-3,
 }
 
-#: Standard gravity, m/s² (the dissertation's standing S1 compression in Appendix C equals
-#: the Table 6.1 trunk weight at g = 9.81 m/s² to the printed precision).
-GRAVITY_M_S2 = 9.81
+#: Gravity, m/s²: ``model.gravity_m_s2`` of the study (:class:`trunkdyn.config.Model`; the
+#: dissertation's standing S1 compression in Appendix C equals the Table 6.1 trunk weight
+#: at g = 9.81 m/s² to the printed precision).
+GRAVITY_M_S2 = DEFAULTS.model.gravity_m_s2
 
 #: Semi-axes (a lateral, b antero-posterior) of the elliptical cross-section of eq. 5.17, m.
 #: The dissertation does not print them. Lumbar vertebrae: end-plate width ≈ 48 mm and

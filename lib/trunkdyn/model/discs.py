@@ -20,35 +20,18 @@ Units: SI. The dissertation's values (Chapter 6, "Model") are 200 N/mm, 150 N/mm
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from ..config import DEFAULTS, DiscProperties
 from .geometry import N_BODIES, theta_index, y_index, z_index
 
 __all__ = ["DiscProperties", "DISC_PROPERTIES", "deformation", "deformations",
            "disc_energy", "disc_dissipation"]
 
-
-@dataclass(frozen=True)
-class DiscProperties:
-    """Stiffness and damping of every disc (the same for all six)."""
-
-    #: N/m, axial spring (200 N/mm; Izambert et al. 2003, Vresilovic et al. 2006).
-    k_axial: float = 200e3
-    #: N/m, shear spring (150 N/mm; Costi et al. 2008, Gardner-Morse & Stokes 2004).
-    k_shear: float = 150e3
-    #: N·m/rad, rotational spring (50 N·m/rad; Stokes et al. 2002).
-    k_rot: float = 50.0
-    #: N·s/m, axial damper (2 N·s/mm; Chapter 6).
-    c_axial: float = 2e3
-    #: N·s/m, shear damper (1.5 N·s/mm; Chapter 6).
-    c_shear: float = 1.5e3
-    #: N·m·s/rad, rotational damper (0.5 N·m·s/rad; Chapter 6).
-    c_rot: float = 0.5
-
-
-DISC_PROPERTIES = DiscProperties()
+#: The study's disc properties (``model.discs`` of params.yaml, :class:`trunkdyn.config.
+#: DiscProperties`: 200 N/mm, 150 N/mm, 50 N·m/rad; 2 N·s/mm, 1.5 N·s/mm, 0.5 N·m·s/rad).
+#: Any object with the six attributes serves (the symbolic derivation passes symbols).
+DISC_PROPERTIES: DiscProperties = DEFAULTS.model.discs
 
 
 def deformation(theta_lower, theta_upper, y, z, ops=np):
@@ -74,8 +57,8 @@ def disc_energy(defs, rest, props: DiscProperties = DISC_PROPERTIES):
     """
     e = 0.0
     for (lx, ly, a), (rx, ry, ra) in zip(defs, rest):
-        e = e + props.k_shear * (lx - rx) ** 2 / 2 + props.k_axial * (ly - ry) ** 2 / 2 \
-            + props.k_rot * (a - ra) ** 2 / 2
+        e = e + props.k_shear_N_m * (lx - rx) ** 2 / 2 + props.k_axial_N_m * (ly - ry) ** 2 / 2 \
+            + props.k_rot_N_m_rad * (a - ra) ** 2 / 2
     return e
 
 
@@ -86,6 +69,6 @@ def disc_dissipation(rates, props: DiscProperties = DISC_PROPERTIES):
     """
     d = 0.0
     for lxd, lyd, ad in rates:
-        d = d + props.c_shear * lxd ** 2 / 2 + props.c_axial * lyd ** 2 / 2 \
-            + props.c_rot * ad ** 2 / 2
+        d = d + props.c_shear_N_s_m * lxd ** 2 / 2 + props.c_axial_N_s_m * lyd ** 2 / 2 \
+            + props.c_rot_N_m_s_rad * ad ** 2 / 2
     return d

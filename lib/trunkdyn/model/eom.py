@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import lru_cache
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -70,8 +71,9 @@ def derive() -> Derivation:
     h = [p[f"h{i}"] for i in range(NB)]
     inertia = [p[f"I{i}"] for i in range(NB)]
     rest = [(p[f"lxr{i}"], p[f"lyr{i}"], p[f"thr{i}"]) for i in range(NB)]
-    props = dk.DiscProperties(k_axial=p["k_axial"], k_shear=p["k_shear"], k_rot=p["k_rot"],
-                              c_axial=p["c_axial"], c_shear=p["c_shear"], c_rot=p["c_rot"])
+    props = SimpleNamespace(k_axial_N_m=p["k_axial"], k_shear_N_m=p["k_shear"],
+                            k_rot_N_m_rad=p["k_rot"], c_axial_N_s_m=p["c_axial"],
+                            c_shear_N_s_m=p["c_shear"], c_rot_N_m_s_rad=p["c_rot"])
 
     def ddt(expr):
         return sum(sp.diff(expr, q[k]) * qd[k] for k in range(N))
@@ -88,8 +90,8 @@ def derive() -> Derivation:
     # ∂V/∂q and ∂D/∂q̇ by the chain rule through the disc deformations l_d(q)
     # (l̇_d = ∂l_d/∂q · q̇, so ∂D/∂q̇_i = Σ c l̇_d ∂l_d/∂q_i); same result as
     # differentiating V and D directly, in a tenth of the time.
-    k_c = (props.k_shear, props.k_axial, props.k_rot)
-    c_c = (props.c_shear, props.c_axial, props.c_rot)
+    k_c = (props.k_shear_N_m, props.k_axial_N_m, props.k_rot_N_m_rad)
+    c_c = (props.c_shear_N_s_m, props.c_axial_N_s_m, props.c_rot_N_m_s_rad)
     spring = [[k_c[c] * (d[c] - r[c]) for c in range(3)] for d, r in zip(defs, rest)]
     damper = [[c_c[c] * rt[c] for c in range(3)] for rt in rates]
     ddefs = [[[sp.diff(d[c], q[i]) for i in range(N)] for c in range(3)] for d in defs]
@@ -147,8 +149,8 @@ def parameter_vector(subject: Subject, rest: np.ndarray,
     rest = np.asarray(rest, dtype=float).reshape(NB, 3)
     return np.concatenate([subject.mass, subject.height, subject.inertia, [gravity],
                            rest.ravel(),
-                           [props.k_shear, props.k_axial, props.k_rot,
-                            props.c_shear, props.c_axial, props.c_rot]])
+                           [props.k_shear_N_m, props.k_axial_N_m, props.k_rot_N_m_rad,
+                            props.c_shear_N_s_m, props.c_axial_N_s_m, props.c_rot_N_m_s_rad]])
 
 
 @dataclass

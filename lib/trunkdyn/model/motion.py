@@ -59,13 +59,14 @@ import numpy as np
 import xarray as xr
 from scipy.interpolate import CubicSpline
 
+from ..config import DEFAULTS
 from ..errors import InputError
 from ..io.atomic import atomic_path
 from .anthropometry import BODIES
 
 __all__ = [
     "LUMBAR_SHARE", "BODIES", "CUMULATIVE_SHARE", "TRUNK_RANGE_DEG", "LUMBAR_RANGE_DEG",
-    "MIN_SAMPLES", "TIME_TOLERANCE", "SAMPLES_PER_STEP", "STEPS_PER_CYCLE", "CYCLE_S",
+    "MIN_SAMPLES", "TIME_TOLERANCE", "SAMPLES_PER_STEP", "CYCLE_S",
     "EXPECTED_HEADER", "vertebral_angles", "derivatives", "read_angle_file",
     "write_angle_file", "angle_dataset", "resample_cycle",
 ]
@@ -104,8 +105,6 @@ TIME_TOLERANCE = 1e-3
 
 #: Appendix B: 150 Hz samples, "time steps at increment of 5" samples.
 SAMPLES_PER_STEP = 5
-#: Appendix B: 2-s cycle at Δt = 1/30 s (``(1/30)^2/4`` in the step update) → 60 steps.
-STEPS_PER_CYCLE = 60
 #: Chapter 6: "1 cycle (1 flexion and extension movement) per 2 seconds".
 CYCLE_S = 2.0
 
@@ -459,7 +458,7 @@ def _sampling(ds: xr.Dataset) -> tuple[np.ndarray, float]:
     return t, float(np.median(np.diff(t)))
 
 
-def resample_cycle(ds: xr.Dataset, n_steps: int = STEPS_PER_CYCLE, *,
+def resample_cycle(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps, *,
                    periodic: bool | None = None, method: str = "spline") -> xr.Dataset:
     """Angles, velocities and accelerations of the six bodies at the optimiser's steps.
 

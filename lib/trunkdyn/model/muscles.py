@@ -63,12 +63,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..config import DEFAULTS
 from ..errors import InputError
 from ..io.atomic import atomic_path
 from .anthropometry import BODIES, DISCS
 
 __all__ = [
-    "BODY_NAMES", "PELVIS_INDEX", "COLUMNS", "MAX_MUSCLE_STRESS_PA", "MUSCLE_DENSITY_KG_M3",
+    "BODY_NAMES", "PELVIS_INDEX", "COLUMNS", "MUSCLE_DENSITY_KG_M3",
     "GROUPS", "ABSENT_GROUPS", "MuscleSet", "read_muscle_table", "write_muscle_table",
     "myotorso_muscles", "scale_factors", "standing_origins", "standing_points",
     "path_length", "standing_lengths",
@@ -81,8 +82,6 @@ PELVIS_INDEX = len(BODIES)
 #: Columns of the muscle-table CSV (module docstring).
 COLUMNS: tuple[str, ...] = ("muscle", "group", "point", "body", "y_m", "z_m", "pcsa_m2")
 
-#: Maximal muscle stress, Pa: 46 N/cm² (eq. 5.10; Gardner-Morse et al. 1995).
-MAX_MUSCLE_STRESS_PA: float = 46e4
 
 #: Muscle density, kg/m³ (Appendix B, ``m(i) = 1000*(csa(i))*ml(i)/1000000``, csa in cm²,
 #: ml in cm, m in kg).
@@ -195,8 +194,9 @@ class MuscleSet:
 
     __hash__ = None  # type: ignore[assignment]
 
-    def f_max(self, stress_Pa: float = MAX_MUSCLE_STRESS_PA) -> np.ndarray:
-        """Maximal force of each pair, N: f_o = σ·PCSA (eq. 5.10)."""
+    def f_max(self, stress_Pa: float = DEFAULTS.model.hill.stress_Pa) -> np.ndarray:
+        """Maximal force of each pair, N: f_o = σ·PCSA (eq. 5.10; σ = 46 N/cm² by default,
+        ``model.hill.stress_Pa``)."""
         return stress_Pa * self.pcsa_m2
 
     def mass_kg(self, rest_length_m) -> np.ndarray:
@@ -416,8 +416,15 @@ def path_length(points) -> float:
 
 
 def standing_lengths(muscles: MuscleSet, subject) -> np.ndarray:
-    """Path length of each pair in the standing posture (the rest lengths L_o), m."""
-    return np.array([path_length(p) for p in standing_points(muscles, subject)])
+    """Path length of each pair in the standing posture (the rest lengths L_o of eq. 5.10),
+    m: the chain geometry of :mod:`.actuation` at the standing posture, the code path of
+    the optimisation (equal to the polylines of :func:`standing_points` to rounding)."""
+    from . import actuation as act
+    from .geometry import standing_q
+
+    q0 = standing_q(subject.disc_height)
+    return np.array([act.path_length(act.path_points(q0, subject.height, b, p))
+                     for b, p in zip(muscles.point_body, muscles.point_local)])
 
 
 # ------------------------------------------------------------------------ MyoTorso, scaled

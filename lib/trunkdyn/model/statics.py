@@ -94,9 +94,9 @@ def disc_loads(q, qd, rest, props: dk.DiscProperties = dk.DISC_PROPERTIES) -> np
         c, s = np.cos(a / 2), np.sin(a / 2)
         lxd = c * yd - s * zd - ly / 2 * ad
         lyd = s * yd + c * zd + lx / 2 * ad
-        out[j] = (props.k_shear * (lx - rx) + props.c_shear * lxd,
-                  -(props.k_axial * (ly - ry) + props.c_axial * lyd),
-                  props.k_rot * (a - ra) + props.c_rot * ad)
+        out[j] = (props.k_shear_N_m * (lx - rx) + props.c_shear_N_s_m * lxd,
+                  -(props.k_axial_N_m * (ly - ry) + props.c_axial_N_s_m * lyd),
+                  props.k_rot_N_m_rad * (a - ra) + props.c_rot_N_m_s_rad * ad)
     return out
 
 

@@ -25,12 +25,12 @@ from ..errors import SolverError
 
 __all__ = ["CasadiNLP", "SolveResult", "solve_via_nl", "IPOPT_OPTIONS", "pyomo_to_casadi"]
 
-#: Ipopt options used by default (tolerances of Ipopt's defaults, quiet output).
+#: Ipopt options used by default (Ipopt's own tolerances, quiet output; the study's
+#: ``muscle_forces.ipopt_tol`` is passed by :func:`trunkdyn.optimize.schemes.step_problem`).
 IPOPT_OPTIONS: dict = {
     "ipopt.print_level": 0,
     "ipopt.sb": "yes",
     "print_time": False,
-    "ipopt.tol": 1e-8,
     "ipopt.constr_viol_tol": 1e-8,
     "ipopt.max_iter": 500,
     # MUMPS without its own row/column scaling and permutation, ordered by QAMD: its

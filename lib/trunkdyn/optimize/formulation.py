@@ -39,60 +39,25 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..errors import InputError
+from ..config import BOUND_NAMES, DEFAULTS, Bounds, CostParameters
 from ..model import actuation as act
 from ..model import discs as dk
 from ..model import geometry as geo
-from ..model.anthropometry import BODIES, GRAVITY_M_S2, Subject
+from ..model.anthropometry import GRAVITY_M_S2, Subject
+from ..model.motion import CYCLE_S
 
 __all__ = ["Bounds", "APPENDIX_B_BOUNDS", "CostParameters", "COST", "Setup", "make_setup",
-           "build_step_model", "set_step_parameters", "STEP_S"]
+           "build_step_model", "set_step_parameters", "STEP_S", "STATE", "metabolic_power"]
 
 NB = geo.N_BODIES
-#: s, time step: 60 steps per 2-s cycle (Appendix B: Newmark factors 1/60 = Δt/2, (1/30)²).
-STEP_S = 1.0 / 30.0
+#: s, time step: a 2-s cycle (Chapter 6) in ``muscle_forces.n_steps`` = 60 steps (Appendix B:
+#: Newmark factors 1/60 = Δt/2, (1/30)²).
+STEP_S = CYCLE_S / DEFAULTS.muscle_forces.n_steps
 
-
-@dataclass(frozen=True)
-class Bounds:
-    """Bounds of the translational unknowns per body (thorax, L1 … L5), mm-based units.
-
-    Defaults: Appendix B's ``LB``/``UB`` (indices 46–81 of its unknown vector), whose source
-    is the physiological range of Sun et al. (2004).
-    """
-
-    y_mm: tuple = ((-2.0, -3.3, -3.8, -2.9, -1.4, -0.6), (6.0,) * 6)
-    vy_mm_s: tuple = ((-9.0,) * 6, (20.0,) * 6)
-    ay_mm_s2: tuple = ((-700.0,) * 6, (700.0,) * 6)
-    z_mm: tuple = ((5.0, 6.0, 7.0, 6.5, 7.0, 5.5), (20.0,) * 6)
-    vz_mm_s: tuple = ((-5.0,) * 6, (5.0,) * 6)
-    az_mm_s2: tuple = ((-100.0,) * 6, (100.0,) * 6)
-
-    def check(self) -> None:
-        """Raise :class:`InputError` for inconsistent bounds (lower above upper, wrong size)."""
-        for name in ("y_mm", "vy_mm_s", "ay_mm_s2", "z_mm", "vz_mm_s", "az_mm_s2"):
-            lo, hi = (np.asarray(v, float) for v in getattr(self, name))
-            if lo.shape != (NB,) or hi.shape != (NB,):
-                raise InputError(f"bounds {name} need six lower and six upper values")
-            bad = np.flatnonzero(~(lo <= hi))
-            if bad.size:
-                b = bad[0]
-                raise InputError(f"bounds {name} for {BODIES[b]}: lower {lo[b]} is above "
-                                 f"upper {hi[b]}")
-
-
-APPENDIX_B_BOUNDS = Bounds()
-
-
-@dataclass(frozen=True)
-class CostParameters:
-    """Coefficients of the metabolic power of eq. 5.18 (Anderson & Pandy 1999), W/kg."""
-
-    sin_coefficient: float = 37.0     # eq. 5.18 (Appendix B's code: 74/4 = 18.5)
-    cos_coefficient: float = 55.5     # eq. 5.18 (Appendix B: 111/2)
-
-
-COST = CostParameters()
+#: Appendix B's bounds (``muscle_forces.bounds``, :class:`trunkdyn.config.Bounds`).
+APPENDIX_B_BOUNDS: Bounds = DEFAULTS.muscle_forces.bounds
+#: Eq. 5.18's coefficients (``muscle_forces.cost``, :class:`trunkdyn.config.CostParameters`).
+COST: CostParameters = DEFAULTS.muscle_forces.cost
 
 
 @dataclass
@@ -119,13 +84,12 @@ def make_setup(subject: Subject, muscles, *, hill: act.HillParameters = act.HILL
                props: dk.DiscProperties = dk.DISC_PROPERTIES,
                gravity: float = GRAVITY_M_S2, rest=None) -> Setup:
     """Rest lengths of discs (standing equilibrium) and muscles (standing lengths)."""
+    from ..model.muscles import standing_lengths
     from ..model.statics import rest_lengths
 
     if rest is None:
         rest = rest_lengths(subject, props, gravity)
-    q0 = geo.standing_q(subject.disc_height)
-    lengths = np.array([act.path_length(act.path_points(q0, subject.height, b, p))
-                        for b, p in zip(muscles.point_body, muscles.point_local)])
+    lengths = standing_lengths(muscles, subject)
     return Setup(subject=subject, rest=np.asarray(rest), muscles=muscles,
                  rest_length_m=lengths, f_max_N=muscles.f_max(hill.stress_Pa),
                  mass_kg=muscles.mass_kg(lengths), hill=hill, props=props, gravity=gravity)
@@ -300,12 +264,16 @@ def _generalized_from_wrenches(wrench, theta, origin):
     return gen
 
 
-def _metabolic_power(alpha, mass, cost: CostParameters):
-    import pyomo.environ as pyo
+def metabolic_power(alpha, mass_kg, cost: CostParameters = COST, ops=np):
+    """Metabolic power of the muscles, W (eq. 5.18; Anderson & Pandy 1999):
+    P = Σ_k m_k [a sin(α_k π/2) + b (1 − cos(α_k π/2))], a and b of ``cost`` (W/kg).
 
-    return sum(float(m) * (cost.sin_coefficient * pyo.sin(a * np.pi / 2)
-                           + cost.cos_coefficient * (1 - pyo.cos(a * np.pi / 2)))
-               for a, m in zip(alpha, mass))
+    One code path for NumPy (``ops=numpy``: activations as numbers) and Pyomo
+    (``ops=pyomo.environ``: activations as variables, the objective of every step).
+    """
+    return sum(float(m) * (cost.sin_coefficient_W_kg * ops.sin(a * np.pi / 2)
+                           + cost.cos_coefficient_W_kg * (1 - ops.cos(a * np.pi / 2)))
+               for a, m in zip(alpha, mass_kg))
 
 
 def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, thetad,
@@ -318,19 +286,19 @@ def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, 
     block.B = pyo.RangeSet(0, NB - 1)
     block.alpha = pyo.Var(block.K, bounds=(0.0, 1.0), initialize=alpha_init)
 
-    def var(name, lo_hi, init):
-        lo, hi = lo_hi
+    def var(name, init):
+        lo, hi = bounds.pair(name)
         setattr(block, name, pyo.Var(block.B, bounds=lambda b, i: (lo[i], hi[i]),
                                      initialize=lambda b, i: init[i]))
         return getattr(block, name)
 
     z0 = setup.subject.disc_height * 1e3
-    y = var("y_mm", bounds.y_mm, np.zeros(NB))
-    z = var("z_mm", bounds.z_mm, np.clip(z0, bounds.z_mm[0], bounds.z_mm[1]))
-    vy = var("vy_mm_s", bounds.vy_mm_s, np.zeros(NB))
-    vz = var("vz_mm_s", bounds.vz_mm_s, np.zeros(NB))
-    ay = var("ay_mm_s2", bounds.ay_mm_s2, np.zeros(NB))
-    az = var("az_mm_s2", bounds.az_mm_s2, np.zeros(NB))
+    y = var("y_mm", np.zeros(NB))
+    z = var("z_mm", np.clip(z0, *bounds.pair("z_mm")))
+    vy = var("vy_mm_s", np.zeros(NB))
+    vz = var("vz_mm_s", np.zeros(NB))
+    ay = var("ay_mm_s2", np.zeros(NB))
+    az = var("az_mm_s2", np.zeros(NB))
 
     q, qd, qdd = [None] * geo.N_DOF, [None] * geo.N_DOF, [None] * geo.N_DOF
     for b in range(NB):
@@ -394,8 +362,8 @@ def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, 
         return inertial + bias[i] - gen[i] == 0.0
 
     block.eom = pyo.Constraint(pyo.RangeSet(0, geo.N_DOF - 1), rule=eom_rule)
-    block.power = pyo.Expression(expr=_metabolic_power([block.alpha[k] for k in range(n)],
-                                                       setup.mass_kg, cost))
+    block.power = pyo.Expression(expr=metabolic_power([block.alpha[k] for k in range(n)],
+                                                      setup.mass_kg, cost, ops=pyo))
     return block
 
 
@@ -419,7 +387,9 @@ def _newmark(block, prev, dt: float):
     block.newmark_x = pyo.Constraint(block.B, block.D, rule=pos_rule)
 
 
-_STATE = ("y_mm", "vy_mm_s", "ay_mm_s2", "z_mm", "vz_mm_s", "az_mm_s2")
+#: The translational state of each body in the optimisation, mm-based units (the names
+#: of its bounds, :data:`trunkdyn.config.BOUND_NAMES`).
+STATE: tuple[str, ...] = BOUND_NAMES
 
 
 def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
@@ -433,14 +403,13 @@ def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     """
     import pyomo.environ as pyo
 
-    bounds.check()
     m = pyo.ConcreteModel(name="trunkdyn_step")
     m.Bp = pyo.RangeSet(0, NB - 1)
     m.theta = pyo.Param(m.Bp, mutable=True, initialize=0.0)
     m.theta_dot = pyo.Param(m.Bp, mutable=True, initialize=0.0)
     m.theta_ddot = pyo.Param(m.Bp, mutable=True, initialize=0.0)
     prev = {}
-    for name in _STATE:
+    for name in STATE:
         setattr(m, f"prev_{name}", pyo.Param(m.Bp, mutable=True, initialize=0.0))
         prev[name] = getattr(m, f"prev_{name}")
     _add_step(m, setup, bounds, cost, [m.theta[b] for b in range(NB)],
@@ -457,7 +426,7 @@ def set_step_parameters(model, theta, theta_dot, theta_ddot, prev: dict | None =
         model.theta_dot[b].set_value(float(theta_dot[b]))
         model.theta_ddot[b].set_value(float(theta_ddot[b]))
     if prev is not None:
-        for name in _STATE:
+        for name in STATE:
             param = getattr(model, f"prev_{name}")
             for b in range(NB):
                 param[b].set_value(float(prev[name][b]))

@@ -27,8 +27,9 @@ from ..model.anthropometry import BODIES, DISCS
 from ..model.eom import TrunkModel
 from ..model.statics import disc_loads, s1_loads
 from . import bridge
-from .formulation import (APPENDIX_B_BOUNDS, COST, STEP_S, Bounds, CostParameters, Setup,
-                          build_step_model)
+from ..config import DEFAULTS
+from .formulation import (APPENDIX_B_BOUNDS, COST, STATE, STEP_S, Bounds, CostParameters,
+                          Setup, build_step_model)
 
 __all__ = ["StepProblem", "step_problem", "CycleSolution", "solve_per_step",
            "solve_simultaneous", "evaluate_solution", "to_dataset", "SCHEMES"]
@@ -49,18 +50,9 @@ WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_pu
                 "ipopt.mu_strategy": "adaptive"}
 #: Ipopt options of the per-step scheme's look-ahead windows.
 WINDOW_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
-#: Steps each solve of the per-step scheme looks ahead. Appendix B's scheme is 1 (each
-#: step alone); linked by Newmark's rule under Appendix B's rate bounds, that greedy
-#: scheme drives the translational velocities to their bounds within a few steps and then
-#: cannot satisfy the equations of motion (subject 1: infeasible at step 5). Looking ahead
-#: keeps it feasible: subject 1 fails with 2 steps, subject 5 with 3, 4 and 6 (near
-#: t = 0.2 s, where doubling the window no longer helps because the kept steps have
-#: already gone too far); 8 solves all five (measured, benchmarks/README.md).
-PER_STEP_HORIZON = 8
 #: Longest look-ahead the per-step scheme tries for a step it cannot otherwise solve.
-MAX_HORIZON = 16
+MAX_LOOK_AHEAD_STEPS = 16
 NB = geo.N_BODIES
-_STATE = ("y_mm", "vy_mm_s", "ay_mm_s2", "z_mm", "vz_mm_s", "az_mm_s2")
 _RATES = ("vy_mm_s", "ay_mm_s2", "vz_mm_s", "az_mm_s2")
 
 
@@ -80,13 +72,19 @@ class StepProblem:
 
 def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                  cost: CostParameters = COST, dt: float = STEP_S,
+                 ipopt_tol: float = DEFAULTS.muscle_forces.ipopt_tol,
                  options: dict | None = None) -> StepProblem:
-    """Build the Pyomo per-step model and translate it to CasADi/Ipopt once."""
+    """Build the Pyomo per-step model and translate it to CasADi/Ipopt once.
+
+    ``bounds``, ``cost`` and ``ipopt_tol`` are fields of :class:`trunkdyn.config.
+    MuscleForces` (defaults: Appendix B's bounds, eq. 5.18, Ipopt's 1e-8); ``options`` are
+    further CasADi/Ipopt options.
+    """
     t0 = time.perf_counter()
     model = build_step_model(setup, bounds=bounds, cost=cost, dt=dt)
-    nlp = bridge.CasadiNLP(model, options=options)
+    nlp = bridge.CasadiNLP(model, options={"ipopt.tol": ipopt_tol, **(options or {})})
     pos = {"alpha": nlp.var_positions(model.alpha)}
-    for name in _STATE:
+    for name in STATE:
         pos[name] = nlp.var_positions(getattr(model, name))
         pos[f"prev_{name}"] = nlp.param_positions(getattr(model, f"prev_{name}"))
     for name in ("theta", "theta_dot", "theta_ddot"):
@@ -120,7 +118,7 @@ def _params(problem: StepProblem, theta, theta_dot, theta_ddot, prev=None) -> np
     pos = problem.pos
     p[pos["theta"]], p[pos["theta_dot"]], p[pos["theta_ddot"]] = theta, theta_dot, theta_ddot
     if prev is not None:
-        for name in _STATE:
+        for name in STATE:
             p[pos[f"prev_{name}"]] = prev[pos[name]]
     return p
 
@@ -174,7 +172,7 @@ def initial_guess(problem: StepProblem, kin) -> np.ndarray:
     for t in range(th.shape[0]):
         x = out[t]
         x[p["alpha"]] = 0.02
-        for name in _STATE:
+        for name in STATE:
             x[p[name]] = 0.0
         x[p["z_mm"]] = z_mm
         q = np.zeros(geo.N_DOF)
@@ -226,7 +224,8 @@ def _fail(problem, kin, step: int, res: bridge.SolveResult, scheme: str):
 
 
 def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
-                   horizon: int | None = None, progress: bool = False) -> CycleSolution:
+                   look_ahead_steps: int = DEFAULTS.muscle_forces.look_ahead_steps,
+                   progress: bool = False) -> CycleSolution:
     """The dissertation's scheme: step after step, each warm-started from the last.
 
     Parameters
@@ -236,17 +235,22 @@ def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
         The cycle's kinematics (``theta``, ``theta_dot``, ``theta_ddot`` over ``time``).
     warm_start : bool
         Start each solve from the previous solution and its multipliers.
-    horizon : int, optional
-        Steps each solve looks ahead (default :data:`PER_STEP_HORIZON`). With 1 every
-        step minimises its own metabolic power alone, as Appendix B does; with h > 1 it
-        minimises the power of steps t … t+h−1 under the same constraints and keeps step
-        t (the last window keeps all its steps). See :data:`PER_STEP_HORIZON`.
+    look_ahead_steps : int
+        Steps each solve looks ahead (``muscle_forces.look_ahead_steps``, default 8). With
+        1 every step minimises its own metabolic power alone, as Appendix B does; with
+        h > 1 it minimises the power of steps t … t+h−1 under the same constraints and
+        keeps step t (the last window keeps all its steps). Appendix B's 1 step, linked by
+        Newmark's rule under its rate bounds, drives the translational velocities to their
+        bounds within a few steps and then cannot satisfy the equations of motion (subject
+        1: infeasible at step 5); subject 1 fails with 2 steps, subject 5 with 3, 4 and 6
+        (near t = 0.2 s, where doubling the window no longer helps because the kept steps
+        have already gone too far); 8 solves all five (benchmarks/README.md).
     progress : bool
         Show the steps solved so far on standard error.
     """
-    h = PER_STEP_HORIZON if horizon is None else int(horizon)
+    h = int(look_ahead_steps)
     if h < 1:
-        raise InputError(f"per-step horizon must be at least 1 step, got {horizon}")
+        raise InputError(f"the per-step look-ahead must be at least 1 step, got {look_ahead_steps}")
     th = _kinematics(kin)[0]
     from ..parallel import progress_bar
 
@@ -294,7 +298,7 @@ def _chain(problem: StepProblem, n_steps: int, options: dict | None = None):
     cache = problem.__dict__.setdefault("_chains", {})
     key = (n_steps, None if not options else tuple(sorted(options.items())))
     if key not in cache:
-        links = [(problem.pos[f"prev_{name}"], problem.pos[name]) for name in _STATE]
+        links = [(problem.pos[f"prev_{name}"], problem.pos[name]) for name in STATE]
         cache[key] = bridge.CycleNLP(problem.nlp, links, n_steps, options=options)
     return cache[key]
 
@@ -315,7 +319,7 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
     Each window starts at the next step to keep; near the end of the cycle the window
     (always ``h`` steps, one compiled solver) ends at the last step and its already kept
     steps are fixed. A step whose window cannot be solved is retried with the look-ahead
-    doubled, up to :data:`MAX_HORIZON` steps.
+    doubled, up to :data:`MAX_LOOK_AHEAD_STEPS` steps.
     """
     th, thd, thdd = _kinematics(kin)
     n = th.shape[0]
@@ -335,7 +339,7 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
                 cur[k] = predicted_start(problem, cur[k - 1], th[k], thd[k])
             p = params[lo:lo + size].copy()
             if lo > 0:
-                for name in _STATE:
+                for name in STATE:
                     p[0, pos[f"prev_{name}"]] = xs[lo - 1][pos[name]]
             lbx, ubx, lbg, ubg = _chain_bounds(problem, size, first=lo == 0)
             for k in range(t - lo):                  # steps already kept stay as kept
@@ -349,9 +353,9 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
             spent += time.perf_counter() - start
             if res.success:
                 break
-            if size >= min(MAX_HORIZON, n):
+            if size >= min(MAX_LOOK_AHEAD_STEPS, n):
                 _fail(problem, kin, t, res, f"per-step (look-ahead {size} steps)")
-            size, lam = min(2 * size, MAX_HORIZON, n), None
+            size, lam = min(2 * size, MAX_LOOK_AHEAD_STEPS, n), None
         cur[lo:lo + size] = res.x
         planned = max(planned, lo + size)
         keep = range(t, n) if lo + size >= n else range(t, t + 1)

@@ -7,24 +7,24 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
+from ..config import DEFAULTS
 from ..errors import InputError
 from .embedding import _check_int, as_series
 
-__all__ = ["AMI_BINS", "AMI_SMOOTH", "ami", "ami_delay", "DelayResult"]
+__all__ = ["ami", "ami_delay", "DelayResult"]
 
-#: Width (lags) of the centred moving average applied to the AMI curve before its first
-#: minimum is searched. The histogram estimate of a finely sampled smooth series wiggles
-#: with a period of a few lags as the delayed samples cross bin edges, which plants
-#: spurious minima at lags of 5-15 samples; a 9-lag average removes them (trunkdyn
-#: choice, checked on the synthetic cohort and the Lorenz series).
-AMI_SMOOTH = 9
-
-#: Equal-width partitions of the signal range for the histogram estimate of the mutual
+#: Defaults: the ``stability.ami`` section (:class:`trunkdyn.config.AMI`). ``bins``: equal-
+#: width partitions of the signal range for the histogram estimate of the mutual
 #: information (TISEAN ``mutual``'s default of 16 boxes; Hegger, Kantz & Schreiber 1999).
-AMI_BINS = 16
+#: ``smooth``: width (lags) of the centred moving average applied to the AMI curve before
+#: its first minimum is searched. The histogram estimate of a finely sampled smooth series
+#: wiggles with a period of a few lags as the delayed samples cross bin edges, which plants
+#: spurious minima at lags of 5-15 samples; a 9-lag average removes them (trunkdyn choice,
+#: checked on the synthetic cohort and the Lorenz series).
+_A = DEFAULTS.stability.ami
 
 
-def ami(x, max_lag: int, *, bins: int = AMI_BINS) -> np.ndarray:
+def ami(x, max_lag: int, *, bins: int = _A.bins) -> np.ndarray:
     """Average mutual information I(x(t); x(t+τ)) in nats for τ = 0..max_lag.
 
     Histogram estimate on ``bins`` equal-width partitions of the range of ``x``:
@@ -78,8 +78,8 @@ class DelayResult:
         return {"delay": int(self.delay), "criterion": self.criterion}
 
 
-def ami_delay(x, *, max_lag: int | None = None, bins: int = AMI_BINS,
-              smooth: int = AMI_SMOOTH) -> DelayResult:
+def ami_delay(x, *, max_lag: int | None = None, bins: int = _A.bins,
+              smooth: int = _A.smooth) -> DelayResult:
     """Delay at the first minimum of the average mutual information (Chapter 2, Fig. 2.2).
 
     Parameters
@@ -90,10 +90,10 @@ def ami_delay(x, *, max_lag: int | None = None, bins: int = AMI_BINS,
         Largest lag examined, samples (default ``min(N // 4, 1000)``). Lags are computed
         only as far as needed to fix the first minimum (at least 128).
     bins : int
-        Histogram partitions (default :data:`AMI_BINS`).
+        Histogram partitions (default 16: :class:`trunkdyn.config.AMI`).
     smooth : int
         Moving-average width in lags applied before the minimum search (default
-        :data:`AMI_SMOOTH`; 1 disables it). The returned curve is the unsmoothed one.
+        :class:`trunkdyn.config.AMI`, 9; 1 disables it). The returned curve is the unsmoothed one.
 
     Returns
     -------

@@ -6,27 +6,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config import DEFAULTS
 from ..errors import InputError
 from .embedding import _check_int, as_series, embed, mean_period, nearest_neighbors
 
-__all__ = ["FNN_RTOL", "FNN_ATOL", "FNN_THRESHOLD", "FNN_MAX_DIM", "fnn", "fnn_dimension",
-           "DimensionResult"]
+__all__ = ["fnn", "fnn_dimension", "DimensionResult"]
 
-#: Criterion 1 threshold R_tol on |x(i+dτ) − x(j+dτ)| / R_d(i) (Kennel et al. 1992: 10-15;
-#: 15 as in their figures and TISEAN).
-FNN_RTOL = 15.0
-#: Criterion 2 threshold A_tol on R_{d+1}(i) / R_A with R_A the standard deviation of the
-#: series (Kennel et al. 1992, eq. 5: A_tol = 2).
-FNN_ATOL = 2.0
-#: A fraction of false neighbours at or below this counts as "zero" (a trunkdyn choice:
-#: 1 %; noise keeps the fraction from reaching exactly 0 in recorded data).
-FNN_THRESHOLD = 0.01
-#: Largest dimension examined.
-FNN_MAX_DIM = 10
+#: Defaults: the ``stability.fnn`` section (:class:`trunkdyn.config.FNN`). Criterion 1
+#: threshold R_tol on |x(i+dτ) − x(j+dτ)| / R_d(i) (Kennel et al. 1992: 10-15; 15 as in
+#: their figures and TISEAN); criterion 2 threshold A_tol on R_{d+1}(i) / R_A with R_A the
+#: standard deviation of the series (Kennel et al. 1992, eq. 5: A_tol = 2); a fraction at
+#: or below ``threshold`` counts as "zero" (a trunkdyn choice: 1 %; noise keeps the
+#: fraction from reaching exactly 0 in recorded data).
+_F = DEFAULTS.stability.fnn
 
 
-def fnn(x, delay: int, *, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
-        atol: float = FNN_ATOL, theiler: int | None = None,
+def fnn(x, delay_samples: int, *, max_dim: int = _F.max_dim, rtol: float = _F.rtol,
+        atol: float = _F.atol, theiler_samples: int | None = None,
         stop_below: float | None = None) -> np.ndarray:
     """Fraction of false nearest neighbours for dimensions d = 1..max_dim.
 
@@ -35,14 +31,15 @@ def fnn(x, delay: int, *, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
     ``R_{d+1}(i) / R_A > atol``. Neighbours are searched among points more than
     ``theiler`` samples apart (default: the mean period), since on finely sampled
     trajectories the temporally adjacent sample is otherwise always the neighbour and is
-    never false.
+    never false. ``delay_samples`` and ``theiler_samples`` are in samples.
 
     With ``stop_below``, dimensions after the first whose fraction is at or below it are
     not computed (NaN in the result).
     """
     x = as_series(x)
-    delay = _check_int(delay, "delay", 1)
+    delay = _check_int(delay_samples, "delay", 1)
     max_dim = _check_int(max_dim, "maximum dimension", 1)
+    theiler = theiler_samples
     if theiler is None:
         theiler = mean_period(x)
     r_a = np.std(x)
@@ -92,18 +89,20 @@ class DimensionResult:
                 "fnn_fraction": [None if np.isnan(v) else float(v) for v in self.fraction]}
 
 
-def fnn_dimension(x, *, delay: int, max_dim: int = FNN_MAX_DIM, rtol: float = FNN_RTOL,
-                  atol: float = FNN_ATOL, threshold: float = FNN_THRESHOLD,
-                  theiler: int | None = None, full_curve: bool = True) -> DimensionResult:
+def fnn_dimension(x, *, delay_samples: int, max_dim: int = _F.max_dim, rtol: float = _F.rtol,
+                  atol: float = _F.atol, threshold: float = _F.threshold,
+                  theiler_samples: int | None = None, full_curve: bool = True) -> DimensionResult:
     """Embedding dimension by global false nearest neighbours (Chapter 2, Fig. 2.3).
 
     The dissertation takes "the number of dimensions at which the false nearest neighbors
     are zero" (Ch. 2) or "a minimum" (Ch. 3): the first dimension whose fraction is at or
     below ``threshold``, or the dimension of the smallest fraction if none is.
     ``full_curve=False`` stops after that dimension (same answer, the rest of the curve is
-    NaN), which is what the per-trial pipeline uses.
+    NaN), which is what the per-trial pipeline uses. ``max_dim``, ``rtol``, ``atol`` and
+    ``threshold`` are the fields of :class:`trunkdyn.config.FNN` (its defaults).
     """
-    frac = fnn(x, delay, max_dim=max_dim, rtol=rtol, atol=atol, theiler=theiler,
+    frac = fnn(x, delay_samples, max_dim=max_dim, rtol=rtol, atol=atol,
+               theiler_samples=theiler_samples,
                stop_below=None if full_curve else threshold)
     ok = np.flatnonzero(frac <= threshold)
     if ok.size:

@@ -7,27 +7,15 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from ..config import DEFAULTS
 from ..errors import InputError
 from .embedding import _check_int, _lazy_njit, as_series, embed, mean_period, theiler_neighbors
 
-__all__ = ["DT_S", "DIM", "DELAY_S", "DELAY_SAMPLES", "FIT_S", "HORIZON_S",
-           "SAMPLES_PER_CYCLE", "LyapunovResult", "max_lyapunov", "divergence_curve"]
+__all__ = ["LyapunovResult", "max_lyapunov", "divergence_curve", "fit_slope"]
 
-#: Nominal sampling interval of the resampled series, s. Appendix B plots the divergence
-#: against ``sample / 150``: 6000 samples for 20 cycles of 2 s (300 samples per cycle,
-#: Chapter 3) are 150 samples per second.
-DT_S = 1.0 / 150.0
-#: Embedding dimension used for every trial (Chapter 3: "n = 6").
-DIM = 6
-#: Delay used for every trial (Chapter 3: "Td = 200 msec"), s, and in samples at DT_S.
-DELAY_S = 0.200
-DELAY_SAMPLES = 30
-#: Least-squares fit window of the divergence curve, s (Appendix B: ``time <= 1.5``).
-FIT_S = (0.0, 1.5)
-#: Length of the divergence curve, s (Appendix B plots it to 4: ``axis([0,4,...])``).
-HORIZON_S = 4.0
-#: Mean samples per movement cycle after resampling (Chapter 3: 6000 / 20).
-SAMPLES_PER_CYCLE = 300
+#: Defaults of :func:`max_lyapunov`: the study's ``stability`` section
+#: (:class:`trunkdyn.config.Stability`, the dissertation's choices).
+_S = DEFAULTS.stability
 
 
 @dataclass(frozen=True)
@@ -322,35 +310,66 @@ def _divergence_dense(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: in
     return out
 
 
-def max_lyapunov(x, *, dt: float = DT_S, dim: int = DIM, delay: int = DELAY_SAMPLES,
-                 theiler: int | None = None, horizon: float = HORIZON_S,
-                 fit: tuple = FIT_S, cycle_period: float | None = None) -> LyapunovResult:
+def fit_slope(time: np.ndarray, curve: np.ndarray, fit_s: tuple, dt_s: float
+              ) -> tuple[float, float]:
+    """Least-squares (slope, intercept) of a divergence curve over the fit window ``fit_s``.
+
+    The window holds the samples ``ceil(fit_s[0]/dt_s) .. floor(fit_s[1]/dt_s)`` (eq. 2.6);
+    non-finite points (steps where every pair coincides) are left out. The slope is λmax
+    (1/s) when ``time`` is in seconds: :func:`max_lyapunov` and the sensitivity analysis
+    (other fit windows of the same curve) both call this.
+
+    Raises
+    ------
+    InputError
+        The window runs past the curve, or holds fewer than two finite points.
+    """
+    k0, k1 = int(np.ceil(fit_s[0] / dt_s - 1e-9)), _steps(fit_s[1], dt_s)
+    if k1 >= curve.size:
+        raise InputError(f"fit window {tuple(fit_s)} s runs past the divergence curve of "
+                         f"{(curve.size - 1) * dt_s:g} s")
+    sel = slice(k0, k1 + 1)
+    ok = np.isfinite(curve[sel])
+    if ok.sum() < 2:
+        raise InputError("divergence curve is not finite over the fit window "
+                         "(identical neighbours): the series has no variability")
+    slope, intercept = np.polyfit(time[sel][ok], curve[sel][ok], 1)
+    return float(slope), float(intercept)
+
+
+def max_lyapunov(x, *, dt_s: float = _S.dt_s, dim: int = _S.dim,
+                 delay_samples: int = _S.delay_samples, theiler_samples: int | None = None,
+                 horizon_s: float = _S.horizon_s, fit_s: tuple = _S.fit_s,
+                 cycle_period_s: float | None = _S.cycle_period_s) -> LyapunovResult:
     """Maximum finite-time Lyapunov exponent λmax of a series (Rosenstein et al. 1993).
 
     The series is embedded (eq. 2.1); every delay vector that can be followed for
-    ``horizon`` seconds gets its nearest neighbour among those vectors more than
-    ``theiler`` samples away in time; ``⟨ln d(k)⟩`` is averaged over all pairs for
-    k = 0..horizon/dt; λmax is the least-squares slope over ``fit`` (eq. 2.5-2.6).
+    ``horizon_s`` seconds gets its nearest neighbour among those vectors more than
+    ``theiler_samples`` samples away in time; ``⟨ln d(k)⟩`` is averaged over all pairs for
+    k = 0..horizon_s/dt_s; λmax is the least-squares slope over ``fit_s`` (eq. 2.5-2.6).
+    The keyword arguments are the fields of :class:`trunkdyn.config.Stability` (the
+    defaults are its defaults): ``config.stability.feed(max_lyapunov, x)``.
 
     Parameters
     ----------
     x : array (N,)
         The series (e.g. x(t) of :func:`trunkdyn.kinematics.preprocess`).
-    dt : float
+    dt_s : float
         Sampling interval, s (default 1/150 s, Appendix B).
     dim : int
         Embedding dimension (default 6, Chapter 3).
-    delay : int
+    delay_samples : int
         Delay, samples (default 30 = 200 ms at 1/150 s, Chapter 3).
-    theiler : int, optional
+    theiler_samples : int, optional
         Theiler window, samples: neighbours closer in time are excluded. Default the mean
         period (reciprocal of the power spectrum's mean frequency, Rosenstein et al. 1993).
-    horizon : float
+    horizon_s : float
         Length of the divergence curve, s (default 4 s, Appendix B).
-    fit : (float, float)
+    fit_s : (float, float)
         Fit window, s (default 0-1.5 s, Appendix B).
-    cycle_period : float, optional
-        Period used for ``lambda_per_cycle``, s. Default the mean period × dt.
+    cycle_period_s : float or None
+        Period used for ``lambda_per_cycle``, s (default 2 s, the metronome's, Chapter 3);
+        None: the mean period of the series × dt_s.
 
     Returns
     -------
@@ -363,6 +382,8 @@ def max_lyapunov(x, *, dt: float = DT_S, dim: int = DIM, delay: int = DELAY_SAMP
         Constant or non-finite series, bad parameters, or a series too short for the
         embedding, horizon and Theiler window.
     """
+    dt, delay, theiler, horizon, fit, cycle_period = (dt_s, delay_samples, theiler_samples,
+                                                      horizon_s, fit_s, cycle_period_s)
     x = as_series(x)
     dim = _check_int(dim, "embedding dimension", 1)
     delay = _check_int(delay, "delay", 1)
@@ -395,12 +416,7 @@ def max_lyapunov(x, *, dt: float = DT_S, dim: int = DIM, delay: int = DELAY_SAMP
     neighbor, _ = theiler_neighbors(y[:n_pairs], theiler)
     curve = divergence_curve(x, neighbor, h, dim, delay)
     t = np.arange(h + 1) * dt
-    sel = slice(k0, k1 + 1)
-    ok = np.isfinite(curve[sel])
-    if ok.sum() < 2:
-        raise InputError("divergence curve is not finite over the fit window "
-                         "(identical neighbours): the series has no variability")
-    slope, intercept = np.polyfit(t[sel][ok], curve[sel][ok], 1)
+    slope, intercept = fit_slope(t, curve, fit, dt)
     if cycle_period is None:
         cycle_period = mean_period(x) * dt
     return LyapunovResult(lambda_max=float(slope), lambda_per_cycle=float(slope * cycle_period),

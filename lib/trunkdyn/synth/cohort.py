@@ -49,72 +49,20 @@ files byte for byte.
 
 from __future__ import annotations
 
-import itertools
 import os
-from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..io.sensor_export import FS_HZ, write_sensor_export
+from ..config import DEFAULTS, Synth
+from ..design import LEVELS, REPLICATES, cells, subject_name, trial_name
+from ..io.sensor_export import write_sensor_export
 
-__all__ = ["SynthParams", "FATIGUE", "TASK", "PELVIS", "REPLICATES", "conditions",
-           "trial_name", "subject_name", "subject_parameters", "simulate_trial",
-           "trial_rotations", "write_cohort", "true_lambda"]
+__all__ = ["Synth", "subject_parameters", "simulate_trial", "trial_rotations",
+           "write_cohort", "true_lambda"]
 
-FATIGUE = ("before", "after")
-TASK = ("symmetric", "asymmetric")
-PELVIS = ("constrained", "free")
-REPLICATES = (1, 2)
-
-@dataclass(frozen=True)
-class SynthParams:
-    """Parameters of the synthetic cohort (all documented in the module docstring).
-
-    ``lambda_base`` is the published mean before fatigue (0.87, Chapter 3), as a local
-    divergence rate; the fatigue effect on it is chosen large enough (+60 %) that the
-    flatter Rosenstein estimate moves by about the published 0.07 (0.87 → 0.94).
-    """
-
-    seed: int = 20080901
-    n_subjects: int = 10
-    duration_s: float = 60.0          # Chapter 3: "trial duration of one minute"
-    fs_hz: float = FS_HZ              # Chapter 3: 100 Hz
-    lambda_base: float = 0.87         # 1/s, local divergence rate before fatigue (Ch. 3 mean)
-    lambda_subject_cv: float = 0.10   # between-subject SD of ln(lambda), synthetic choice
-    fatigue_effect: float = 0.60      # relative increase of lambda_local when fatigued
-    contraction_per_s: float = 10.0   # K, contraction rate at the upright contact
-    contact_width: float = 0.6        # w of the contact bump b(phi), rad
-    deviation_deg: tuple = (6.0, 3.0, 3.0)  # sigma of flexion, bend, twist variability
-    task_effect: float = 0.0          # relative change for asymmetric trials
-    pelvis_effect: float = 0.0        # relative change for free-pelvis trials
-    flexion_deg: float = 60.0         # Chapter 3: target at 60° of trunk flexion
-    flexion_sd_deg: float = 5.0       # between-subject SD of flexion amplitude
-    period_range_s: tuple = (1.86, 1.92)  # pace slightly ahead of the 2-s metronome
-    amp_cv: float = 0.0               # cycle-to-cycle amplitude variation
-    phase_sd: float = 0.05            # rad, SD of the metronome-tracking phase error
-    phase_tau: float = 2.0            # s, its correlation time
-    asym_bend_deg: float = 8.0        # lateral bend of the one-handed reach
-    asym_twist_deg: float = 15.0      # axial twist of the one-handed reach
-    sym_bend_deg: float = 1.0
-    sym_twist_deg: float = 1.0
-    pelvis_free_deg: float = 25.0     # pelvic flexion when free standing
-    pelvis_fixed_deg: float = 3.0     # residual pelvic flexion when strapped
-    noise_deg: float = 0.1            # sensor orientation noise per axis
-
-
-def conditions():
-    """All (fatigue, task, pelvis, replicate) combinations, in a fixed order."""
-    return list(itertools.product(FATIGUE, TASK, PELVIS, REPLICATES))
-
-
-def subject_name(k: int) -> str:
-    return f"S{k:02d}"
-
-
-def trial_name(fatigue: str, task: str, pelvis: str, replicate: int) -> str:
-    return f"{fatigue}_{task}_{pelvis}_r{replicate}"
+FATIGUE, TASK, PELVIS = LEVELS["fatigue"], LEVELS["task"], LEVELS["pelvis"]
 
 
 def _code(fatigue, task, pelvis, replicate) -> int:
@@ -122,7 +70,7 @@ def _code(fatigue, task, pelvis, replicate) -> int:
             + REPLICATES.index(replicate))
 
 
-def subject_parameters(p: SynthParams, subject: int) -> dict:
+def subject_parameters(p: Synth, subject: int) -> dict:
     """Per-subject draws: pace, flexion amplitude, base exponent (deterministic)."""
     rng = np.random.default_rng([p.seed, subject, 999])
     return {
@@ -132,7 +80,7 @@ def subject_parameters(p: SynthParams, subject: int) -> dict:
     }
 
 
-def true_lambda(p: SynthParams, subject: int, fatigue: str, task: str, pelvis: str) -> float:
+def true_lambda(p: Synth, subject: int, fatigue: str, task: str, pelvis: str) -> float:
     """Local divergence rate λ_local of the generating dynamics, 1/s (the ground truth)."""
     lam = subject_parameters(p, subject)["lambda_subject"]
     lam *= 1.0 + (p.fatigue_effect if fatigue == "after" else 0.0)
@@ -151,7 +99,7 @@ def _ou(rng, n: int, dt: float, sd: float, tau: float) -> np.ndarray:
     return e
 
 
-def simulate_trial(p: SynthParams, subject: int, fatigue: str, task: str, pelvis: str,
+def simulate_trial(p: Synth, subject: int, fatigue: str, task: str, pelvis: str,
                    replicate: int) -> dict:
     """Lumbar and pelvic angles (rad) of one synthetic trial, before sensor noise.
 
@@ -192,7 +140,7 @@ def simulate_trial(p: SynthParams, subject: int, fatigue: str, task: str, pelvis
             "rng": rng}
 
 
-def trial_rotations(p: SynthParams, sim: dict) -> tuple[np.ndarray, np.ndarray]:
+def trial_rotations(p: Synth, sim: dict) -> tuple[np.ndarray, np.ndarray]:
     """Sensor-to-lab matrices (T10, S1) of a simulated trial, with sensor noise."""
     rng = sim["rng"]
     n = sim["time"].size
@@ -208,7 +156,7 @@ def trial_rotations(p: SynthParams, sim: dict) -> tuple[np.ndarray, np.ndarray]:
     return t10.as_matrix(), s1.as_matrix()
 
 
-def write_cohort(out_dir: str | os.PathLike, p: SynthParams = SynthParams(),
+def write_cohort(out_dir: str | os.PathLike, p: Synth = DEFAULTS.synth,
                  subjects=None, trials=None) -> list[dict]:
     """Write the SYNTHETIC cohort as sensor exports ``<out>/<subject>/<trial>.exp``.
 
@@ -216,10 +164,10 @@ def write_cohort(out_dir: str | os.PathLike, p: SynthParams = SynthParams(),
     ----------
     out_dir : path-like
         Output directory.
-    p : SynthParams
-        Model parameters and seed.
+    p : trunkdyn.config.Synth
+        Model parameters and seed (the ``synth`` section of ``params.yaml``).
     subjects : iterable of int, optional
-        Subjects to write (default 1..n_subjects).
+        Subjects to write (default: those of the ``cohort`` section's defaults, 1..10).
     trials : iterable of (fatigue, task, pelvis, replicate), optional
         Trials to write (default all 16).
 
@@ -231,10 +179,10 @@ def write_cohort(out_dir: str | os.PathLike, p: SynthParams = SynthParams(),
     """
     out = Path(out_dir)
     rows = []
-    subjects = range(1, p.n_subjects + 1) if subjects is None else subjects
+    subjects = DEFAULTS.cohort.subject_numbers if subjects is None else subjects
     for s in subjects:
         sub = subject_parameters(p, s)
-        for f, tk, pv, r in (conditions() if trials is None else trials):
+        for f, tk, pv, r in (cells() if trials is None else trials):
             sim = simulate_trial(p, s, f, tk, pv, r)
             t10, s1 = trial_rotations(p, sim)
             path = out / subject_name(s) / f"{trial_name(f, tk, pv, r)}.exp"
@@ -252,6 +200,3 @@ def write_cohort(out_dir: str | os.PathLike, p: SynthParams = SynthParams(),
                          "lambda_true": sim["lambda_true"], **sub, "synthetic": 1})
     return rows
 
-
-def params_dict(p: SynthParams) -> dict:
-    return asdict(p)
