@@ -31,10 +31,11 @@ def lorenz_x() -> np.ndarray:
 @pytest.fixture(scope="session")
 def synth_trial(tmp_path_factory) -> Path:
     """One SYNTHETIC trial (subject 1, after fatigue, asymmetric, free pelvis)."""
-    from trunkdyn.synth import SynthParams, write_cohort
+    from trunkdyn.config import Synth
+    from trunkdyn.synth import write_cohort
 
     out = tmp_path_factory.mktemp("synth")
-    rows = write_cohort(out, SynthParams(), subjects=[1],
+    rows = write_cohort(out, Synth(), subjects=[1],
                         trials=[("after", "asymmetric", "free", 1)])
     return out / rows[0]["path"]
 
@@ -59,18 +60,20 @@ def tiny_muscle_results(tmp_path_factory):
     writes it: ``params.yaml``, ``muscles/sub1.nc`` and ``tables_6.csv`` in one directory."""
     import yaml
 
-    from trunkdyn.params import load_params
-    from trunkdyn.pipeline_model import muscle_forces, tables_6, write_netcdf
+    from trunkdyn.config import load_config
+    from trunkdyn.io import write_netcdf
+    from trunkdyn.stages.muscle_forces import muscle_forces
+    from trunkdyn.stages.tables import tables_6
 
     out = tmp_path_factory.mktemp("muscles")
     over = {"model": {"subjects": [1]},
             "muscle_forces": {"n_steps": 8, "scheme": "per-step"}}
     (out / "params.yaml").write_text(yaml.safe_dump(over))
-    params = load_params(out / "params.yaml")
-    ds, _ = muscle_forces(1, params)
+    config = load_config(out / "params.yaml")
+    ds, _ = muscle_forces(1, config)
     write_netcdf(ds, out / "muscles" / "sub1.nc")
     tables_6([out / "muscles" / "sub1.nc"], out / "tables_6.csv")
-    return {"dir": out, "params_path": out / "params.yaml", "params": params,
+    return {"dir": out, "params_path": out / "params.yaml", "config": config,
             "nc": out / "muscles" / "sub1.nc", "tables": out / "tables_6.csv", "ds": ds}
 
 

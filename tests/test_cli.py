@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from trunkdyn.io import write_sensor_export
-from trunkdyn.synth import SynthParams, write_cohort
+from trunkdyn.config import Synth
+from trunkdyn.synth import write_cohort
 
 from .conftest import ROOT
 
@@ -33,7 +34,7 @@ def test_lyapunov_json_matches_library(cli, tmp_path, lorenz_x):
               "--horizon", "3", "--fit", "0.5", "2.5", "--json", "--curve", tmp_path / "c.csv")
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
-    ref = max_lyapunov(x, dt=0.01, dim=5, delay=20, horizon=3.0, fit=(0.5, 2.5))
+    ref = max_lyapunov(x, dt_s=0.01, dim=5, delay_samples=20, horizon_s=3.0, fit_s=(0.5, 2.5))
     assert out["lambda_max"] == pytest.approx(ref.lambda_max, rel=1e-12)
     assert out["delay"] == 20 and out["dimension"] == 5
     curve = np.loadtxt(tmp_path / "c.csv", delimiter=",", skiprows=1)
@@ -136,7 +137,7 @@ def test_bad_sensor_files(cli, tmp_path, case, message):
 
 
 def test_fewer_than_thirty_cycles(cli, tmp_path):
-    p = SynthParams(duration_s=40.0)
+    p = Synth(duration_s=40.0)
     rows = write_cohort(tmp_path, p, subjects=[1], trials=[("before", "symmetric", "free", 1)])
     out = tmp_path / "o.nc"
     res = cli("trial", tmp_path / rows[0]["path"], "--out", out)
@@ -178,7 +179,7 @@ def test_trial_reads_c3d_like_the_sensor_export(cli, tmp_path):
     from trunkdyn.io.c3d import write_c3d
     from trunkdyn.synth import simulate_trial, trial_rotations
 
-    p = SynthParams()
+    p = Synth()
     sim = simulate_trial(p, 1, "before", "symmetric", "constrained", 1)
     t10, s1 = trial_rotations(p, sim)
     write_c3d(tmp_path / "t.c3d", sim["time"], t10, s1, synthetic=True)

@@ -28,7 +28,8 @@ def test_rest_lengths_json(cli, tmp_path):
 @pytest.mark.parametrize("args, text", [
     (["rest-lengths", "--subject", "7"], "unknown subject 7"),
     (["muscle-forces", "--subject", "0"], "unknown subject 0"),
-    (["muscle-forces", "--subject", "1", "--steps", "1"], "--steps must be at least 2"),
+    (["muscle-forces", "--subject", "1", "--steps", "1"],
+     "parameter 'muscle_forces.n_steps' must be at least 2, got 1 (option --steps)"),
 ])
 def test_model_commands_reject_bad_arguments(cli, args, text):
     _one_line_error(cli(*args), text)
@@ -53,12 +54,13 @@ def test_muscle_forces_rejects_bad_angle_files_without_output(cli, tmp_path):
 
 def test_inconsistent_bounds_name_the_parameter(cli, tmp_path):
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    params["muscle_forces"]["z_mm_lower"][2] = 25.0
+    params["muscle_forces"]["bounds"]["z_mm_lower"][2] = 25.0
     path = tmp_path / "params.yaml"
     path.write_text(yaml.safe_dump(params))
     out = tmp_path / "x.nc"
     res = cli("muscle-forces", "--subject", "1", "--params", path, "--out", out)
-    _one_line_error(res, "z_mm for L2: lower 25.0 is above upper 20.0")
+    _one_line_error(res, "'muscle_forces.bounds.z_mm_lower': for L2 the lower bound 25.0 is "
+                         "above the upper bound 20.0")
     assert not out.exists()
 
 

@@ -18,29 +18,29 @@ import dask
 import pytest
 import xarray as xr
 
-from trunkdyn import parallel, pipeline
+from trunkdyn import parallel
+from trunkdyn.config import DEFAULTS, Compute, Config, Synth
 from trunkdyn.errors import ComputeError, InputError
-from trunkdyn.params import load_params
-from trunkdyn.synth import SynthParams, write_cohort
+from trunkdyn.io import write_netcdf
+from trunkdyn.stages import aggregate, cohort, stats, trials
+from trunkdyn.synth import write_cohort
 
 from .conftest import run_cli
 
-CONDITIONS = tuple(load_params()["cohort"]["conditions"])
+CONDITIONS = DEFAULTS.cohort.conditions
 
 
-def _short_params() -> dict:
-    params = load_params()
-    params["cohort"]["subjects"] = ["S01", "S02"]
-    params["cohort"]["conditions"] = list(CONDITIONS)
-    params["preprocess"].update(drop_first=2, keep=10, drop_last=1, resample=3000)
-    return params
+def _short_config() -> Config:
+    return DEFAULTS.updated({
+        "cohort": {"subjects": ["S01", "S02"], "conditions": list(CONDITIONS)},
+        "preprocess": {"drop_first": 2, "keep": 10, "drop_last": 1, "n_samples": 3000}})
 
 
 @pytest.fixture(scope="module")
 def raw(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("raw")
     trials = [(*c.split("_"), r) for c in CONDITIONS for r in (1, 2)]
-    write_cohort(out, SynthParams(duration_s=30.0), subjects=[1, 2], trials=trials)
+    write_cohort(out, Synth(duration_s=30.0), subjects=[1, 2], trials=trials)
     return out
 
 
@@ -60,25 +60,23 @@ def _sha(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
-def _run_study(raw, out: Path, params: dict) -> dict:
+def _run_study(raw, out: Path, config: Config) -> dict:
     """trials stage for every subject × condition, then aggregate and the ANOVA JSON."""
-    for s in params["cohort"]["subjects"]:
-        for c in params["cohort"]["conditions"]:
-            pipeline.trials_stage(raw, s, c, out / "trials", params)
-    ds = pipeline.aggregate(out / "trials", out / "stability.nc",
-                            subjects=params["cohort"]["subjects"],
-                            conditions=params["cohort"]["conditions"])
-    report = pipeline.anova_report(pipeline.dataset_to_trials(ds))
+    for s in config.cohort.subjects:
+        for c in config.cohort.conditions:
+            trials.trials(raw, s, c, out / "trials", config)
+    ds = aggregate.aggregate(out / "trials", out / "stability.nc", config.cohort)
+    report = stats.anova_report(aggregate.dataset_to_trials(ds))
     (out / "stats.json").write_text(json.dumps(report, indent=2) + "\n")
     return {str(p.relative_to(out)): _sha(p) for p in sorted(out.rglob("*")) if p.is_file()}
 
 
 def test_cluster_run_is_bit_identical_to_serial(raw, cluster, tmp_path):
-    params = _short_params()
-    serial = _run_study(raw, tmp_path / "serial", params)
+    config = _short_config()
+    serial = _run_study(raw, tmp_path / "serial", config)
     assert len([k for k in serial if k.endswith(".nc")]) == 32 + 1
-    remote = dict(params, compute={"scheduler_address": cluster.scheduler_address,
-                                   "workers": 2})
+    remote = config.updated({"compute": {"scheduler_address": cluster.scheduler_address,
+                                         "workers": 2}})
     dist = _run_study(raw, tmp_path / "cluster", remote)
     assert dist == serial  # every netCDF and the JSON, byte for byte
     for name in serial:
@@ -88,11 +86,11 @@ def test_cluster_run_is_bit_identical_to_serial(raw, cluster, tmp_path):
                 xr.testing.assert_identical(a.load(), b.load())
 
 
-def _trial_and_store(path, params):
+def _trial_and_store(path, config):
     """The per-trial Dataset, and the kind of store of the worker that computed it."""
     from distributed import get_worker
 
-    ds = pipeline._labelled_trial(path, params, Path(path).parent.name)
+    ds = trials._labelled_trial(path, config.preprocess, config.stability, Path(path).parent.name)
     return ds, type(get_worker().data).__name__
 
 
@@ -100,17 +98,17 @@ def test_local_cluster_matches_in_process(raw, tmp_path):
     """Per-trial Datasets computed on a 2-worker LocalCluster (started by map_items):
     identical to in-process ones, in input order, written byte for byte the same; the
     workers keep data in a plain dict (nothing spilled to disk, so nothing pickled)."""
-    params = _short_params()
+    config = _short_config()
     files = sorted(raw.glob("S0*/before_*.exp"))[::-1]           # 8 trials, reversed
-    on_cluster = parallel.map_items(partial(_trial_and_store, params=params), files,
+    on_cluster = parallel.map_items(partial(_trial_and_store, config=config), files,
                                     workers=2)
     assert {store for _, store in on_cluster} == {"dict"}
     for k, (f, (ds, _)) in enumerate(zip(files, on_cluster)):
         assert ds.attrs["condition"] == f.stem                   # input order
-        serial = pipeline._labelled_trial(f, params, f.parent.name)
+        serial = trials._labelled_trial(f, config.preprocess, config.stability, f.parent.name)
         xr.testing.assert_identical(ds, serial)
-        pipeline.write_netcdf(ds, tmp_path / f"cluster{k}.nc")
-        pipeline.write_netcdf(serial, tmp_path / f"serial{k}.nc")
+        write_netcdf(ds, tmp_path / f"cluster{k}.nc")
+        write_netcdf(serial, tmp_path / f"serial{k}.nc")
         assert _sha(tmp_path / f"cluster{k}.nc") == _sha(tmp_path / f"serial{k}.nc")
 
 
@@ -123,11 +121,11 @@ def test_map_items_in_process():
 
 
 def test_library_error_in_a_worker_is_reraised_unchanged(raw, cluster, tmp_path):
-    params = _short_params()
+    config = _short_config()
     bad = tmp_path / "S09" / "before_symmetric_free_r1.exp"
     bad.parent.mkdir()
     bad.write_text((raw / "S01" / "before_symmetric_constrained_r1.exp").read_text()[:-300])
-    fn = partial(pipeline._analyze_one, params=params)
+    fn = partial(cohort._analyze_one, preprocess=config.preprocess, stability=config.stability)
     with pytest.raises(InputError) as serial:
         fn(bad)
     good = sorted(raw.glob("S01/*.exp"))
@@ -163,7 +161,7 @@ def _numba_cache_stats(_):
     from trunkdyn.stability import embedding, lyapunov, max_lyapunov
 
     t = np.arange(3000) / 150.0
-    max_lyapunov(np.sin(2 * np.pi * t / 2.0) + 0.01 * np.sin(7.1 * t), dt=1 / 150.0)
+    max_lyapunov(np.sin(2 * np.pi * t / 2.0) + 0.01 * np.sin(7.1 * t), dt_s=1 / 150.0)
     hits = misses = 0
     for kernel in (embedding._kd_build, embedding._kd_theiler_nn, lyapunov._curve_runs):
         compiled = inspect.getclosurevars(kernel).nonlocals["compiled"]
@@ -180,17 +178,15 @@ def test_workers_load_numba_kernels_from_the_cache(cluster):
         assert misses == 0 and hits >= 3
 
 
-def test_compute_options_environment_overrides_params():
-    params = _short_params()
-    assert parallel.compute_options(params, environ={}) == {"scheduler_address": None,
-                                                            "workers": 2}
-    params["compute"]["scheduler_address"] = "tcp://a:1"
+def test_scheduler_address_environment_overrides_params():
+    assert parallel.scheduler_address(Compute(), environ={}) is None
+    given = Compute(scheduler_address="tcp://a:1")
     env = {parallel.ENV_SCHEDULER: "tcp://b:2"}
-    assert parallel.compute_options(params, environ=env)["scheduler_address"] == "tcp://b:2"
-    assert parallel.compute_options(params, environ={})["scheduler_address"] == "tcp://a:1"
-    params["compute"]["workers"] = -1
-    with pytest.raises(InputError, match="compute.workers"):
-        parallel.compute_options(params, environ={})
+    assert parallel.scheduler_address(given, environ=env) == "tcp://b:2"
+    assert parallel.scheduler_address(given, environ={}) == "tcp://a:1"
+    assert parallel.scheduler_address(given, environ={parallel.ENV_SCHEDULER: ""}) == "tcp://a:1"
+    with pytest.raises(InputError, match="'compute.workers' must be at least 0"):
+        DEFAULTS.updated({"compute": {"workers": -1}})
 
 
 def test_cli_cohort_on_a_cluster_via_environment(raw, cluster, tmp_path):
@@ -199,8 +195,7 @@ def test_cli_cohort_on_a_cluster_via_environment(raw, cluster, tmp_path):
     import yaml
 
     params = tmp_path / "params.yaml"
-    p = _short_params()
-    params.write_text(yaml.safe_dump({"preprocess": p["preprocess"]}))
+    params.write_text(yaml.safe_dump({"preprocess": _short_config().preprocess.model_dump()}))
     serial = run_cli("cohort", raw, "--workers", "1", "--params", params,
                      "--out", tmp_path / "serial.csv", "--json")
     assert serial.returncode == 0, serial.stderr

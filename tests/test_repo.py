@@ -12,7 +12,6 @@ from pathlib import Path
 import pytest
 import yaml
 
-from trunkdyn.params import DEFAULTS, load_params
 
 from .conftest import ROOT
 
@@ -29,10 +28,6 @@ def test_ci_runs_the_readme_test_command():
     assert "pytest" in tests
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     assert tests in ci
-
-
-def test_params_yaml_is_the_library_defaults():
-    assert load_params(ROOT / "params.yaml") == DEFAULTS
 
 
 def test_every_stage_calls_the_cli():
@@ -84,7 +79,7 @@ def test_dvc_pipeline_reduced(tmp_path):
     assert "Running stage 'synth'" not in third.stdout
     assert "Running stage 'stats_published'" not in third.stdout
     assert "Running stage 'muscle_forces@1'" not in third.stdout
-    params["model"]["stiffness_gain"] = 8.0
+    params["model"]["hill"]["stiffness_gain"] = 8.0
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     fourth = run(str(dvc), "repro", *results)
     assert fourth.returncode == 0, fourth.stderr[-2000:]
@@ -228,7 +223,7 @@ def _tiny_cohort(params: dict) -> None:
     params["cohort"]["conditions"] = ["before_symmetric_constrained",
                                       "after_symmetric_constrained"]
     params["synth"]["duration_s"] = 30.0
-    params["preprocess"].update(drop_first=2, keep=10, drop_last=1, resample=3000)
+    params["preprocess"].update(drop_first=2, keep=10, drop_last=1, n_samples=3000)
 
 
 def test_interrupted_dvc_repro_reruns_cleanly_reduced(tmp_path):

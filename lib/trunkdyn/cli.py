@@ -1,7 +1,16 @@
 """The ``trunkdyn`` command line: every stage of the study, JSON with ``--json``.
 
+Each command is a row of :data:`COMMANDS`: its help, a function adding its options and a
+function running it (which calls one function of :mod:`trunkdyn.stages` or of the science
+modules and returns the JSON payload and the text to print). Parameters come from one
+place: ``--params params.yaml`` (default: the library's defaults, the same values), read
+and checked once by :func:`trunkdyn.config.load_config`; a command's own options (``--dim``,
+``--steps``, ...) replace single fields of it through :meth:`trunkdyn.config.Config.updated`,
+checked like the file.
+
 Errors in the input are one line on standard error and exit status 2; no output file is
-left behind (outputs are written atomically).
+left behind (outputs are written atomically). A closed output pipe (``| head``) is a quiet
+exit 0.
 """
 
 from __future__ import annotations
@@ -12,43 +21,493 @@ import os
 import sys
 from pathlib import Path
 
-
 from . import __version__
+from .config import DEFAULTS
 from .errors import InputError, TrunkdynError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "COMMANDS"]
+
+_S = DEFAULTS.stability
 
 
-def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True,
-                        from_params: bool = False) -> None:
-    """The series options, defaulting to the dissertation's choices. With ``from_params``
-    their defaults are None: what is not given comes from ``--params`` instead (whose own
-    defaults are the same values)."""
-    from . import stability as st
+# --------------------------------------------------------------------------- configuration
 
-    default = {"dt": st.DT_S, "dim": st.DIM, "delay": st.DELAY_SAMPLES,
-               "horizon": st.HORIZON_S, "fit": list(st.FIT_S)}
-    if from_params:
-        default = dict.fromkeys(default)
-    p.add_argument("--dt", type=float, default=default["dt"],
-                   help="sampling interval, s (default 1/150 s: Appendix B, 300 samples per 2-s cycle)")
-    p.add_argument("--dim", type=int, default=default["dim"],
-                   help="embedding dimension n (default 6, Chapter 3)")
-    p.add_argument("--delay", type=int, default=default["delay"],
-                   help="delay Td, samples (default 30 = 200 ms at 1/150 s, Chapter 3)")
+def _overrides(args, fields: dict) -> dict:
+    """``{section: {field: value}}`` of the options in ``fields`` (dest → path of the
+    field in the configuration, e.g. ``("stability", "ami", "bins")``) that were given."""
+    changes: dict = {}
+    for dest, path in fields.items():
+        value = getattr(args, dest, None)
+        if value is None:
+            continue
+        node = changes
+        for part in path[:-1]:
+            node = node.setdefault(part, {})
+        node[path[-1]] = list(value) if isinstance(value, tuple) else value
+    return changes
+
+
+def _config(args, fields: dict | None = None, changes: dict | None = None):
+    """The configuration of ``--params`` with the command's options (``fields``, see
+    :func:`_overrides`) and any further ``changes`` applied. Each changed section is
+    checked as the file's sections are (:meth:`trunkdyn.config.Section.updated`); the
+    checks across sections (the sensitivity grid within the stability horizon) are those
+    of the file, since an option changes what one command computes."""
+    from .config import load_config
+
+    config = load_config(getattr(args, "params", None))
+    merged = _overrides(args, fields or {})
+    for section, values in (changes or {}).items():
+        merged.setdefault(section, {}).update(values)
+    options = {".".join(path): f"--{dest.replace('_', '-')}" for dest, path in (fields or {}).items()}
+    try:
+        update = {name: getattr(config, name).updated(values, where=name)
+                  for name, values in merged.items()}
+    except InputError as exc:
+        key = next((k for k in options if f"'{k}'" in exc.problem), None)
+        if key is None:
+            raise
+        raise InputError(f"{exc.problem} (option {options[key]})") from None
+    return config.model_copy(update=update) if update else config
+
+
+#: Options of the series commands and ``trial``: dest → (section, field).
+_SERIES_FIELDS = {"dt": ("stability", "dt_s"), "dim": ("stability", "dim"),
+                  "delay": ("stability", "delay_samples"),
+                  "theiler": ("stability", "theiler_samples"),
+                  "horizon": ("stability", "horizon_s"), "fit": ("stability", "fit_s")}
+
+
+def _add_params(p, sections: str) -> None:
+    p.add_argument("--params", default=None, metavar="PARAMS_YAML",
+                   help=f"study parameters (sections {sections}; default: the library's "
+                        "defaults, the same as the committed params.yaml)")
+
+
+def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True) -> None:
+    """Series options; what is not given comes from ``--params`` (the stability section)."""
+    p.add_argument("--dt", type=float, default=None,
+                   help=f"sampling interval, s (default {_S.dt_s:.6g} s: Appendix B, 300 samples per 2-s cycle)")
+    p.add_argument("--dim", type=int, default=None,
+                   help=f"embedding dimension n (default {_S.dim}, Chapter 3)")
+    p.add_argument("--delay", type=int, default=None,
+                   help=f"delay Td, samples (default {_S.delay_samples} = 200 ms at 1/150 s, Chapter 3)")
     p.add_argument("--theiler", type=int, default=None,
                    help="Theiler window, samples (default: mean period of the series)")
     if lyap:
-        p.add_argument("--horizon", type=float, default=default["horizon"],
-                       help="length of the divergence curve, s (default 4, Appendix B)")
-        p.add_argument("--fit", type=float, nargs=2, metavar=("START", "END"),
-                       default=default["fit"],
-                       help="least-squares fit window, s (default 0 1.5, Appendix B)")
+        p.add_argument("--horizon", type=float, default=None,
+                       help=f"length of the divergence curve, s (default {_S.horizon_s:g}, Appendix B)")
+        p.add_argument("--fit", type=float, nargs=2, metavar=("START", "END"), default=None,
+                       help=f"least-squares fit window, s (default {_S.fit_s[0]:g} {_S.fit_s[1]:g}, Appendix B)")
+    _add_params(p, "stability")
 
 
 def _add_progress_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on standard error (default: when it is a terminal)")
+
+
+# --------------------------------------------------------------------------- the stability study
+
+def _args_synth(p):
+    p.add_argument("--out", required=True, help="output directory")
+    _add_params(p, "cohort, synth")
+    p.add_argument("--subjects", type=int, default=None, help="number of subjects (override)")
+    p.add_argument("--seed", type=int, default=None, help="random seed (override)")
+
+
+def _run_synth(args):
+    from .stages.synth import synth
+
+    if args.subjects is not None and args.subjects < 1:
+        raise InputError(f"--subjects must be at least 1, got {args.subjects}")
+    names = (None if args.subjects is None else
+             {"cohort": {"subjects": [f"S{k:02d}" for k in range(1, args.subjects + 1)]}})
+    info = synth(args.out, _config(args, {"seed": ("synth", "seed")}, names))
+    return info, (f"SYNTHETIC cohort: {info['trials']} trials of {info['subjects']} "
+                  f"subjects written to {info['directory']}")
+
+
+def _args_trial(p):
+    p.add_argument("path")
+    p.add_argument("--out", default=None, help="write the per-trial netCDF here")
+    _add_series_options(p)
+
+
+def _run_trial(args):
+    from .io import write_netcdf
+    from .stages.trials import analyze_trial, trial_payload
+
+    config = _config(args, _SERIES_FIELDS)
+    res = analyze_trial(args.path, config.preprocess, config.stability)
+    if args.out:
+        write_netcdf(res, args.out)
+    payload = trial_payload(res, config.stability)
+    label = " (SYNTHETIC)" if payload["synthetic"] else ""
+    text = (f"{payload['source']}{label}\n  cycles detected {payload['cycles_detected']}, "
+            f"kept {payload['kept_s'][0]:.2f}-{payload['kept_s'][1]:.2f} s\n"
+            f"  AMI delay {payload['delay']} samples, FNN dimension {payload['dimension']}\n"
+            f"  λmax {payload['lambda_max']:.4f} /s ({payload['lambda_per_cycle']:.4f} /cycle)"
+            f" at n={payload['dim_used']}, Td={payload['delay_used']} samples")
+    return payload, text
+
+
+def _args_delay(p):
+    p.add_argument("path")
+    p.add_argument("--max-lag", type=int, default=None, help="largest lag, samples")
+    p.add_argument("--bins", type=int, default=None,
+                   help=f"histogram partitions (default {_S.ami.bins})")
+    p.add_argument("--dt", type=float, default=None, help="sampling interval, s (to report the delay in s)")
+    _add_params(p, "stability")
+
+
+def _run_delay(args):
+    from . import stability as st
+    from .io import read_series
+
+    x = read_series(args.path)
+    ami = _config(args, {"bins": ("stability", "ami", "bins")}).stability.ami
+    r = ami.feed(st.ami_delay, x, max_lag=args.max_lag)
+    payload = r.to_dict()
+    if args.dt:
+        payload["delay_s"] = r.delay * args.dt
+    return payload, f"delay {r.delay} samples ({r.criterion})"
+
+
+def _args_dimension(p):
+    p.add_argument("path")
+    _add_series_options(p, lyap=False)
+    p.add_argument("--max-dim", type=int, default=None,
+                   help=f"largest dimension (default {_S.fnn.max_dim})")
+
+
+def _run_dimension(args):
+    from . import stability as st
+    from .io import read_series
+
+    x = read_series(args.path)
+    stab = _config(args, {**_SERIES_FIELDS, "max_dim": ("stability", "fnn", "max_dim")}).stability
+    r = stab.fnn.feed(st.fnn_dimension, x, delay_samples=stab.delay_samples,
+                      theiler_samples=stab.theiler_samples)
+    return (r.to_dict() | {"delay": stab.delay_samples},
+            f"dimension {r.dimension} ({r.criterion}); false neighbours "
+            + " ".join(f"{v:.3f}" for v in r.fraction))
+
+
+def _args_lyapunov(p):
+    p.add_argument("path")
+    _add_series_options(p)
+    p.add_argument("--curve", default=None, help="write the divergence curve (CSV) here")
+
+
+def _run_lyapunov(args):
+    from . import stability as st
+    from .io import read_series, write_text_atomic
+
+    x = read_series(args.path)
+    # A series of any origin: λ per cycle is per its own mean period, not the metronome's.
+    r = _config(args, _SERIES_FIELDS).stability.feed(st.max_lyapunov, x, cycle_period_s=None)
+    if args.curve:
+        rows = "\n".join(f"{t:.10g},{d:.10g}" for t, d in zip(r.time, r.divergence))
+        write_text_atomic(args.curve, "lag_time_s,mean_log_divergence\n" + rows + "\n")
+    return r.to_dict(), (f"λmax {r.lambda_max:.6f} /s ({r.lambda_per_cycle:.6f} /cycle), "
+                         f"n={r.dim}, Td={r.delay} samples, Theiler {r.theiler}")
+
+
+def _args_anova(p):
+    p.add_argument("path")
+    p.add_argument("--dv", default="lambda_max", help="response column (default lambda_max)")
+    p.add_argument("--out", default=None, help="write the table (CSV) here")
+
+
+def _run_anova(args):
+    from .io import write_text_atomic
+    from .stats import effects_table, read_trials, rm_anova
+
+    table = rm_anova(read_trials(args.path, dv=args.dv), args.dv)
+    if args.out:
+        write_text_atomic(args.out, table.to_csv())
+    return effects_table(table), table.to_string(float_format=lambda v: f"{v:.4f}")
+
+
+def _args_trials(p):
+    p.add_argument("--raw", required=True, help="directory of <subject>/<trial>.exp")
+    p.add_argument("--subject", required=True)
+    p.add_argument("--condition", required=True, help="<fatigue>_<task>_<pelvis>")
+    p.add_argument("--out", required=True, help="directory for <subject>/<trial>.nc")
+    _add_params(p, "preprocess, stability, compute")
+    _add_progress_option(p)
+
+
+def _run_trials(args):
+    from .parallel import show_progress
+    from .stages.trials import trials
+
+    written = trials(args.raw, args.subject, args.condition, args.out, _config(args),
+                     progress=show_progress(args.progress))
+    return {"written": written}, "\n".join(written)
+
+
+def _args_aggregate(p):
+    p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
+    p.add_argument("--out", required=True, help="output netCDF")
+    p.add_argument("--params", default=None,
+                   help="params.yaml: gather only cohort.subjects × cohort.conditions "
+                        "(default: every <subject>/<trial>.nc)")
+
+
+def _run_aggregate(args):
+    from .stages.aggregate import aggregate
+
+    ds = aggregate(args.trials, args.out, _config(args).cohort if args.params else None)
+    return ({"trials": int(ds.attrs["trials"]), "synthetic": bool(ds.attrs["synthetic"]),
+             "out": args.out}, f"{ds.attrs['trials']} trials → {args.out}")
+
+
+def _args_stats(p):
+    p.add_argument("source", help="stability .nc or a tidy CSV")
+    p.add_argument("--out", required=True, help="output JSON report")
+
+
+def _run_stats(args):
+    from .stages.stats import stats
+
+    report = stats(args.source, args.out)
+    lines = [f"{dv}: " + ", ".join(f"{e} F={v['F']:.3f} p={v['p']:.3f}"
+                                   for e, v in rep["effects"].items())
+             for dv, rep in report.items() if isinstance(rep, dict)]
+    return report, "\n".join(lines)
+
+
+def _args_sensitivity(p):
+    p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
+    p.add_argument("--out", required=True, help="output netCDF")
+    p.add_argument("--summary", default=None, help="write the JSON summary here")
+    _add_params(p, "sensitivity, stability, cohort, compute")
+    p.add_argument("--workers", type=int, default=None,
+                   help="worker processes over trials (default: compute.workers; results "
+                        "do not depend on it)")
+
+
+def _run_sensitivity(args):
+    from .stages.sensitivity import sensitivity
+
+    summ = sensitivity(args.trials, args.out, args.summary,
+                       _config(args, {"workers": ("compute", "workers")}))
+    label = " (SYNTHETIC)" if summ["synthetic"] else ""
+    lines = [f"{summ['trials']} trials{label}, {summ['settings']} settings: fatigue effect "
+             f"(p < {summ['alpha']:g}, after > before) in {summ['fatigue_survives']}"]
+    lines += [f"  {r['label']}: F({r['df'][0]},{r['df'][1]}) = {r['fatigue_F']:.2f}, "
+              f"p = {r['fatigue_p']:.4f}, {r['mean_before']:.3f} → {r['mean_after']:.3f}"
+              f"{'' if r['survives'] else '  (lost)'}" for r in summ["per_setting"]]
+    return summ, "\n".join(lines)
+
+
+def _args_cohort(p):
+    p.add_argument("raw")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: params compute.workers; 0/1: serial)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="a running Dask scheduler (default: $TRUNKDYN_SCHEDULER, else "
+                        "params compute.scheduler_address)")
+    _add_params(p, "preprocess, stability, compute")
+    _add_progress_option(p)
+    p.add_argument("--out", default=None, help="write the per-trial table (CSV) here")
+
+
+def _run_cohort(args):
+    from .io import write_text_atomic
+    from .parallel import show_progress
+    from .stages.cohort import analyze_cohort
+    from .stats import effects_table, rm_anova
+
+    config = _config(args, {"workers": ("compute", "workers")})
+    df = analyze_cohort(args.raw, config, scheduler_address=args.scheduler,
+                        progress=show_progress(args.progress))
+    if args.out:
+        write_text_atomic(args.out, df.to_csv(index=False))
+    table = rm_anova(df, "lambda_max")
+    payload = {"trials": len(df),
+               "effects": {e: {k: v[k] for k in ("F", "p")} for e, v in effects_table(table).items()},
+               "mean_lambda_max": {k: float(v) for k, v in
+                                   df.groupby("fatigue")["lambda_max"].mean().items()}}
+    return payload, f"{len(df)} trials\n" + table.to_string()
+
+
+# --------------------------------------------------------------------------- notebooks and book
+
+def _args_notebook(p):
+    p.add_argument("src", help="notebook to execute")
+    p.add_argument("--out", required=True, help="executed notebook (.ipynb)")
+    p.add_argument("--html", default=None, help="HTML rendering")
+    p.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
+                   metavar=("NAME", "VALUE"), help="notebook parameter (VALUE parsed as YAML)")
+
+
+def _run_notebook(args):
+    import yaml
+
+    from .stages.notebook import notebook
+
+    info = notebook(args.src, args.out, args.html,
+                    {name: yaml.safe_load(value) for name, value in args.parameter})
+    return info, f"{args.src} → {args.out}" + (f", {args.html}" if args.html else "")
+
+
+def _args_book(p):
+    p.add_argument("--notebooks", default="results/notebooks",
+                   help="directory of executed chapter notebooks NN_*.ipynb")
+    p.add_argument("--out", default="results/book", help="book directory (replaced atomically)")
+    p.add_argument("--data", default="data",
+                   help="data directory read for the provenance page (published/, synthetic/, ...)")
+
+
+def _run_book(args):
+    from .stages.book import book
+
+    info = book(args.notebooks, args.out, args.data)
+    return info, (f"{len(info['chapters'])} chapters, {len(info['pages'])} files → "
+                  f"{info['book']}/index.html")
+
+
+# --------------------------------------------------------------------------- the trunk model
+
+def _args_synth_cycles(p):
+    p.add_argument("--out", required=True, help="output directory (sub<k>_angles.csv)")
+
+
+def _run_synth_cycles(args):
+    from .stages.cycles import synthetic_cycles
+
+    paths = synthetic_cycles(args.out)
+    return {"files": paths, "synthetic": True}, "SYNTHETIC cycles: " + ", ".join(paths)
+
+
+def _args_rest_lengths(p):
+    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
+    _add_params(p, "model")
+    p.add_argument("--out", default=None, help="write the JSON report here")
+
+
+def _run_rest_lengths(args):
+    from .io import write_text_atomic
+    from .stages.rest_lengths import rest_lengths
+
+    report = rest_lengths(args.subject, _config(args).model)
+    if args.out:
+        write_text_atomic(args.out, json.dumps(report, indent=2) + "\n")
+    text = "\n".join(f"{d}: {v:.3f} mm (Appendix C {report['appendix_c']['rest_lengths_mm'][d]:.2f})"
+                     for d, v in report["rest_lengths_mm"].items())
+    text += (f"\nstanding S1 compression {report['standing_compression_N']:.2f} N, "
+             f"shear {report['standing_shear_N']:.2f} N")
+    return report, text
+
+
+def _args_muscle_forces(p):
+    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
+    p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
+                   help=f"solution scheme (default: params.yaml, {DEFAULTS.muscle_forces.scheme})")
+    p.add_argument("--angles", default=None,
+                   help="CSV of time, trunk and lumbar angle with units in the header "
+                        "(default: the subject's SYNTHETIC cycle)")
+    _add_params(p, "model, muscle_forces")
+    p.add_argument("--steps", type=int, default=None,
+                   help=f"time steps per cycle (default {DEFAULTS.muscle_forces.n_steps})")
+    p.add_argument("--out", default=None, help="write the per-subject netCDF here")
+    p.add_argument("--summary", default=None, help="write the JSON summary here")
+
+
+def _run_muscle_forces(args):
+    # Ipopt's MUMPS runs on small sparse blocks: threaded BLAS only adds system time
+    # (benchmarks/README.md). One thread unless the user says otherwise.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from .io import write_netcdf, write_text_atomic
+    from .stages.muscle_forces import TIMING_KEYS, muscle_forces
+
+    config = _config(args, {"scheme": ("muscle_forces", "scheme"),
+                            "steps": ("muscle_forces", "n_steps")})
+    ds, summ = muscle_forces(args.subject, config, angles=args.angles)
+    if args.out:
+        write_netcdf(ds, args.out)
+    if args.summary:                # the same for the same inputs: no timings
+        record = {k: v for k, v in summ.items() if k not in TIMING_KEYS}
+        write_text_atomic(args.summary, json.dumps(record, indent=2) + "\n")
+    text = (f"subject {summ['subject']} ({summ['scheme']}, {summ['steps']} steps"
+            f"{', SYNTHETIC kinematics' if summ['synthetic'] else ''}): max compression "
+            f"{summ['max_compression_N']:.1f} N, max shear {summ['max_shear_N']:.1f} N, "
+            f"EOM residual {summ['max_eom_residual']:.1e}, solved in "
+            f"{summ['solve_time_s']:.1f} s\n"
+            + "  ".join(f"{g} {100 * a:.0f}%" for g, a in summ["max_activation"].items()))
+    return summ, text
+
+
+def _args_tables_6(p):
+    p.add_argument("results", help="directory of sub<k>.nc (muscle-forces outputs)")
+    p.add_argument("--params", default=None, help="params.yaml: only model.subjects")
+    p.add_argument("--out", required=True, help="output CSV")
+
+
+def _run_tables_6(args):
+    from .stages.tables import result_paths, tables_6
+
+    rows = tables_6(result_paths(args.results, _config(args).model.subjects), args.out)
+    return {"rows": rows}, f"{len(rows)} rows → {args.out}"
+
+
+def _args_params(p):
+    p.add_argument("--out", default=None, help="write the file here (default: standard output)")
+    p.add_argument("--params", default=None,
+                   help="a params.yaml to check and print with every default filled in")
+
+
+def _run_params(args):
+    from .config import defaults_yaml
+    from .io import write_text_atomic
+
+    config = _config(args)
+    text = defaults_yaml(config)
+    if args.out:
+        write_text_atomic(args.out, text)
+        return {"out": args.out}, f"params → {args.out}"
+    return config.model_dump(mode="json"), text.rstrip("\n")
+
+
+#: Every command: name → (help, options, run). ``run(args)`` returns (payload, text).
+COMMANDS = {
+    "synth": ("write the SYNTHETIC cohort as sensor exports (+ truth.csv)", _args_synth, _run_synth),
+    "trial": ("one sensor file (.exp or .c3d) → preprocessing, delay, dimension, λmax",
+              _args_trial, _run_trial),
+    "delay": ("AMI first-minimum delay of a series (CSV, '-' or .npy)", _args_delay, _run_delay),
+    "dimension": ("FNN embedding dimension of a series (CSV, '-' or .npy)", _args_dimension,
+                  _run_dimension),
+    "lyapunov": ("Rosenstein λmax of a series (CSV, '-' or .npy)", _args_lyapunov, _run_lyapunov),
+    "anova": ("repeated-measures ANOVA of a tidy per-trial CSV", _args_anova, _run_anova),
+    "trials": ("pipeline stage: analyse the replicates of one subject × condition",
+               _args_trials, _run_trials),
+    "aggregate": ("pipeline stage: per-trial netCDFs → one Dataset", _args_aggregate,
+                  _run_aggregate),
+    "stats": ("pipeline stage: ANOVA of the aggregated Dataset or a published CSV",
+              _args_stats, _run_stats),
+    "sensitivity": ("pipeline stage: λmax and the fatigue ANOVA for other n, Td and fit windows",
+                    _args_sensitivity, _run_sensitivity),
+    "notebook": ("execute a chapter notebook (papermill), strip volatile metadata, render HTML",
+                 _args_notebook, _run_notebook),
+    "book": ("render the executed chapter notebooks into a static HTML book (offline)",
+             _args_book, _run_book),
+    "synth-cycles": ("write the SYNTHETIC flexion-extension cycle of each model subject",
+                     _args_synth_cycles, _run_synth_cycles),
+    "rest-lengths": ("disc rest lengths and standing S1 loads of a model subject (Appendix C)",
+                     _args_rest_lengths, _run_rest_lengths),
+    "muscle-forces": ("muscle activations and S1 loads over one cycle (Pyomo + Ipopt)",
+                      _args_muscle_forces, _run_muscle_forces),
+    "tables-6": ("Tables 6.4 and 6.5 beside the dissertation's, from muscle-force results",
+                 _args_tables_6, _run_tables_6),
+    "cohort": ("analyse every trial of a directory (parallel, Dask), ANOVA of λmax",
+               _args_cohort, _run_cohort),
+    "params": ("print the study parameters (the defaults, or --params checked and completed) "
+               "as a commented params.yaml", _args_params, _run_params),
+}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -63,400 +522,22 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--version", action="version", version=f"trunkdyn {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND",
                             parser_class=_Parser)
-
-    def cmd(name, help_):
+    for name, (help_, add_options, run) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
         p.add_argument("--json", action="store_true", help="print machine-readable JSON")
-        return p
-
-    p = cmd("synth", "write the SYNTHETIC cohort as sensor exports (+ truth.csv)")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--params", default=None, help="params.yaml (section synth)")
-    p.add_argument("--subjects", type=int, default=None, help="number of subjects (override)")
-    p.add_argument("--seed", type=int, default=None, help="random seed (override)")
-
-    p = cmd("trial", "one sensor file (.exp or .c3d) → preprocessing, delay, dimension, λmax")
-    p.add_argument("path")
-    p.add_argument("--params", default=None, help="params.yaml (preprocess, stability)")
-    p.add_argument("--out", default=None, help="write the per-trial netCDF here")
-    _add_series_options(p, from_params=True)
-
-    p = cmd("delay", "AMI first-minimum delay of a series (CSV, '-' or .npy)")
-    p.add_argument("path")
-    p.add_argument("--max-lag", type=int, default=None, help="largest lag, samples")
-    p.add_argument("--bins", type=int, default=None, help="histogram partitions (default 16)")
-    p.add_argument("--dt", type=float, default=None, help="sampling interval, s (to report the delay in s)")
-
-    p = cmd("dimension", "FNN embedding dimension of a series (CSV, '-' or .npy)")
-    p.add_argument("path")
-    _add_series_options(p, lyap=False)
-    p.add_argument("--max-dim", type=int, default=None, help="largest dimension (default 10)")
-
-    p = cmd("lyapunov", "Rosenstein λmax of a series (CSV, '-' or .npy)")
-    p.add_argument("path")
-    _add_series_options(p)
-    p.add_argument("--curve", default=None, help="write the divergence curve (CSV) here")
-
-    p = cmd("anova", "repeated-measures ANOVA of a tidy per-trial CSV")
-    p.add_argument("path")
-    p.add_argument("--dv", default="lambda_max", help="response column (default lambda_max)")
-    p.add_argument("--out", default=None, help="write the table (CSV) here")
-
-    p = cmd("trials", "pipeline stage: analyse the replicates of one subject × condition")
-    p.add_argument("--raw", required=True, help="directory of <subject>/<trial>.exp")
-    p.add_argument("--subject", required=True)
-    p.add_argument("--condition", required=True, help="<fatigue>_<task>_<pelvis>")
-    p.add_argument("--out", required=True, help="directory for <subject>/<trial>.nc")
-    p.add_argument("--params", default=None)
-    _add_progress_option(p)
-
-    p = cmd("aggregate", "pipeline stage: per-trial netCDFs → one Dataset")
-    p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
-    p.add_argument("--out", required=True, help="output netCDF")
-    p.add_argument("--params", default=None,
-                   help="params.yaml: gather only cohort.subjects × cohort.conditions")
-
-    p = cmd("stats", "pipeline stage: ANOVA of the aggregated Dataset or a published CSV")
-    p.add_argument("source", help="stability .nc or a tidy CSV")
-    p.add_argument("--out", required=True, help="output JSON report")
-
-    p = cmd("sensitivity", "pipeline stage: λmax and the fatigue ANOVA for other n, Td and "
-                           "fit windows")
-    p.add_argument("--trials", required=True, help="directory of <subject>/<trial>.nc")
-    p.add_argument("--out", required=True, help="output netCDF")
-    p.add_argument("--summary", default=None, help="write the JSON summary here")
-    p.add_argument("--params", default=None,
-                   help="params.yaml (sections sensitivity, stability, cohort)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="worker processes over trials (default: compute.workers of --params; "
-                        "results do not depend on it)")
-
-    p = cmd("notebook", "execute a chapter notebook (papermill), strip volatile metadata, render HTML")
-    p.add_argument("src", help="notebook to execute")
-    p.add_argument("--out", required=True, help="executed notebook (.ipynb)")
-    p.add_argument("--html", default=None, help="HTML rendering")
-    p.add_argument("-p", "--parameter", nargs=2, action="append", default=[],
-                   metavar=("NAME", "VALUE"), help="notebook parameter (VALUE parsed as YAML)")
-
-    p = cmd("book", "render the executed chapter notebooks into a static HTML book (offline)")
-    p.add_argument("--notebooks", default="results/notebooks",
-                   help="directory of executed chapter notebooks NN_*.ipynb")
-    p.add_argument("--out", default="results/book", help="book directory (replaced atomically)")
-    p.add_argument("--data", default="data",
-                   help="data directory read for the provenance page (published/, synthetic/, ...)")
-
-    p = cmd("synth-cycles", "write the SYNTHETIC flexion-extension cycle of each model subject")
-    p.add_argument("--out", required=True, help="output directory (sub<k>_angles.csv)")
-
-    p = cmd("rest-lengths", "disc rest lengths and standing S1 loads of a model subject (Appendix C)")
-    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
-    p.add_argument("--params", default=None, help="params.yaml (section model)")
-    p.add_argument("--out", default=None, help="write the JSON report here")
-
-    p = cmd("muscle-forces", "muscle activations and S1 loads over one cycle (Pyomo + Ipopt)")
-    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
-    p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
-                   help="solution scheme (default: params.yaml, simultaneous)")
-    p.add_argument("--angles", default=None,
-                   help="CSV of time, trunk and lumbar angle with units in the header "
-                        "(default: the subject's SYNTHETIC cycle)")
-    p.add_argument("--params", default=None, help="params.yaml (sections model, muscle_forces)")
-    p.add_argument("--steps", type=int, default=None, help="time steps per cycle (default 60)")
-    p.add_argument("--out", default=None, help="write the per-subject netCDF here")
-    p.add_argument("--summary", default=None, help="write the JSON summary here")
-
-    p = cmd("tables-6", "Tables 6.4 and 6.5 beside the dissertation's, from muscle-force results")
-    p.add_argument("results", help="directory of sub<k>.nc (muscle-forces outputs)")
-    p.add_argument("--params", default=None, help="params.yaml: only model.subjects")
-    p.add_argument("--out", required=True, help="output CSV")
-
-    p = cmd("cohort", "analyse every trial of a directory (parallel, Dask), ANOVA of λmax")
-    p.add_argument("raw")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: params compute.workers; 0/1: serial)")
-    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                   help="a running Dask scheduler (default: $TRUNKDYN_SCHEDULER, else "
-                        "params compute.scheduler_address)")
-    p.add_argument("--params", default=None)
-    _add_progress_option(p)
-    p.add_argument("--out", default=None, help="write the per-trial table (CSV) here")
+        add_options(p)
+        p.set_defaults(func=run)
     return ap
-
-
-def _emit(args, payload: dict, text: str) -> None:
-    if args.json:
-        print(json.dumps(payload, indent=2, sort_keys=False))
-    else:
-        print(text)
-
-
-def run(args) -> int:
-    from . import pipeline, stability as st
-    from .io import read_series
-    from .io.atomic import write_text_atomic
-    from .params import load_params
-
-    c = args.command
-    if c == "synth":
-        params = load_params(args.params)
-        if args.subjects is not None:
-            if args.subjects < 1:
-                raise InputError(f"--subjects must be at least 1, got {args.subjects}")
-            params["cohort"]["subjects"] = [f"S{k:02d}" for k in range(1, args.subjects + 1)]
-        if args.seed is not None:
-            params["synth"]["seed"] = args.seed
-        info = pipeline.synth_stage(args.out, params)
-        _emit(args, info, f"SYNTHETIC cohort: {info['trials']} trials of {info['subjects']} "
-                          f"subjects written to {info['directory']}")
-        return 0
-
-    if c == "trial":
-        params = load_params(args.params)
-        sp = params["stability"]
-        given = {"dt_s": args.dt, "dim": args.dim, "delay_samples": args.delay,
-                 "horizon_s": args.horizon, "theiler_samples": args.theiler,
-                 "fit_s": None if args.fit is None else list(args.fit)}
-        sp.update({k: v for k, v in given.items() if v is not None})
-        res = pipeline.analyze_trial(args.path, params)
-        if args.out:
-            pipeline.write_netcdf(res, args.out)
-        payload = {
-            "source": res.attrs["source"], "synthetic": bool(res.attrs["synthetic"]),
-            "cycles_detected": int(res["cycles_detected"]),
-            "cycles_outside_tolerance": json.loads(res.attrs["cycles_outside_tolerance"]),
-            "kept_s": [res.attrs["kept_start_s"], res.attrs["kept_end_s"]],
-            "max_flexion_deg": res.attrs["max_flexion_deg"],
-            "delay": int(res["delay"]), "dimension": int(res["dimension"]),
-            "lambda_max": float(res["lambda_max"]),
-            "lambda_per_cycle": float(res["lambda_per_cycle"]),
-            "dim_used": sp["dim"], "delay_used": sp["delay_samples"],
-            "theiler": res.attrs["theiler_samples"],
-        }
-        label = " (SYNTHETIC)" if payload["synthetic"] else ""
-        _emit(args, payload,
-              f"{payload['source']}{label}\n  cycles detected {payload['cycles_detected']}, "
-              f"kept {payload['kept_s'][0]:.2f}-{payload['kept_s'][1]:.2f} s\n"
-              f"  AMI delay {payload['delay']} samples, FNN dimension {payload['dimension']}\n"
-              f"  λmax {payload['lambda_max']:.4f} /s ({payload['lambda_per_cycle']:.4f} /cycle)"
-              f" at n={sp['dim']}, Td={sp['delay_samples']} samples")
-        return 0
-
-    if c == "delay":
-        x = read_series(args.path)
-        kw = {}
-        if args.max_lag is not None:
-            kw["max_lag"] = args.max_lag
-        if args.bins is not None:
-            kw["bins"] = args.bins
-        r = st.ami_delay(x, **kw)
-        payload = r.to_dict()
-        if args.dt:
-            payload["delay_s"] = r.delay * args.dt
-        _emit(args, payload, f"delay {r.delay} samples ({r.criterion})")
-        return 0
-
-    if c == "dimension":
-        x = read_series(args.path)
-        kw = {} if args.max_dim is None else {"max_dim": args.max_dim}
-        r = st.fnn_dimension(x, delay=args.delay, theiler=args.theiler, **kw)
-        _emit(args, r.to_dict() | {"delay": args.delay},
-              f"dimension {r.dimension} ({r.criterion}); false neighbours "
-              + " ".join(f"{v:.3f}" for v in r.fraction))
-        return 0
-
-    if c == "lyapunov":
-        x = read_series(args.path)
-        r = st.max_lyapunov(x, dt=args.dt, dim=args.dim, delay=args.delay, theiler=args.theiler,
-                            horizon=args.horizon, fit=tuple(args.fit))
-        if args.curve:
-            rows = "\n".join(f"{t:.10g},{d:.10g}" for t, d in zip(r.time, r.divergence))
-            write_text_atomic(args.curve, "lag_time_s,mean_log_divergence\n" + rows + "\n")
-        _emit(args, r.to_dict(), f"λmax {r.lambda_max:.6f} /s ({r.lambda_per_cycle:.6f} /cycle), "
-                                 f"n={r.dim}, Td={r.delay} samples, Theiler {r.theiler}")
-        return 0
-
-    if c == "anova":
-        from .stats import read_trials, rm_anova
-
-        df = read_trials(args.path, dv=args.dv)
-        table = rm_anova(df, args.dv)
-        if args.out:
-            write_text_atomic(args.out, table.to_csv())
-        payload = {eff: {"F": float(r.F), "p": float(r.p), "df_num": int(r.df_num),
-                         "df_den": int(r.df_den)} for eff, r in table.iterrows()}
-        _emit(args, payload, table.to_string(float_format=lambda v: f"{v:.4f}"))
-        return 0
-
-    if c == "trials":
-        params = load_params(args.params)
-        from .parallel import show_progress
-
-        written = pipeline.trials_stage(args.raw, args.subject, args.condition, args.out, params,
-                                        progress=show_progress(args.progress))
-        _emit(args, {"written": written}, "\n".join(written))
-        return 0
-
-    if c == "aggregate":
-        kw = {}
-        if args.params:
-            cohort = load_params(args.params)["cohort"]
-            kw = {"subjects": cohort["subjects"], "conditions": cohort["conditions"]}
-        ds = pipeline.aggregate(args.trials, args.out, **kw)
-        _emit(args, {"trials": int(ds.attrs["trials"]), "synthetic": bool(ds.attrs["synthetic"]),
-                     "out": args.out}, f"{ds.attrs['trials']} trials → {args.out}")
-        return 0
-
-    if c == "stats":
-        import xarray as xr
-        from .stats import read_trials
-
-        src = Path(args.source)
-        if src.suffix == ".nc":
-            if not src.exists():
-                raise InputError("no such file", source=str(src))
-            with xr.open_dataset(src, engine="scipy") as ds:
-                synthetic = bool(ds.attrs.get("synthetic", 0))
-                df = pipeline.dataset_to_trials(ds.load())
-        else:
-            df = read_trials(src)
-            synthetic = bool(df.get("synthetic", 0).any()) if "synthetic" in df else False
-        report = {"source": str(src), "synthetic": synthetic,
-                  **pipeline.anova_report(df)}
-        write_text_atomic(args.out, json.dumps(report, indent=2) + "\n")
-        lines = [f"{dv}: " + ", ".join(f"{e} F={v['F']:.3f} p={v['p']:.3f}"
-                                       for e, v in rep["effects"].items())
-                 for dv, rep in report.items() if isinstance(rep, dict)]
-        _emit(args, report, "\n".join(lines))
-        return 0
-
-    if c == "sensitivity":
-        from .sensitivity import sensitivity_stage
-
-        from .parallel import compute_options
-
-        params = load_params(args.params)
-        workers = compute_options(params)["workers"] if args.workers is None else args.workers
-        if workers < 0:
-            raise InputError(f"--workers must be at least 0, got {workers}")
-        summ = sensitivity_stage(args.trials, args.out, args.summary, params,
-                                 workers=workers)
-        label = " (SYNTHETIC)" if summ["synthetic"] else ""
-        lines = [f"{summ['trials']} trials{label}, {summ['settings']} settings: fatigue effect "
-                 f"(p < {summ['alpha']:g}, after > before) in {summ['fatigue_survives']}"]
-        lines += [f"  {r['label']}: F({r['df'][0]},{r['df'][1]}) = {r['fatigue_F']:.2f}, "
-                  f"p = {r['fatigue_p']:.4f}, {r['mean_before']:.3f} → {r['mean_after']:.3f}"
-                  f"{'' if r['survives'] else '  (lost)'}" for r in summ["per_setting"]]
-        _emit(args, summ, "\n".join(lines))
-        return 0
-
-    if c == "notebook":
-        import yaml
-
-        from .notebook import run_notebook
-
-        parameters = {name: yaml.safe_load(value) for name, value in args.parameter}
-        run_notebook(args.src, args.out, args.html, parameters=parameters)
-        _emit(args, {"notebook": args.out, "html": args.html},
-              f"{args.src} → {args.out}" + (f", {args.html}" if args.html else ""))
-        return 0
-
-    if c == "book":
-        from .book import build_book
-
-        info = build_book(args.notebooks, args.out, data_dir=args.data)
-        _emit(args, info, f"{len(info['chapters'])} chapters, {len(info['pages'])} files → "
-                          f"{info['book']}/index.html")
-        return 0
-
-    if c == "synth-cycles":
-        from .pipeline_model import write_synthetic_cycles
-
-        paths = write_synthetic_cycles(args.out)
-        _emit(args, {"files": paths, "synthetic": True},
-              "SYNTHETIC cycles: " + ", ".join(paths))
-        return 0
-
-    if c == "rest-lengths":
-        from .pipeline_model import rest_lengths_report
-
-        report = rest_lengths_report(args.subject, load_params(args.params))
-        if args.out:
-            write_text_atomic(args.out, json.dumps(report, indent=2) + "\n")
-        text = "\n".join(f"{d}: {v:.3f} mm (Appendix C {report['appendix_c']['rest_lengths_mm'][d]:.2f})"
-                         for d, v in report["rest_lengths_mm"].items())
-        text += (f"\nstanding S1 compression {report['standing_compression_N']:.2f} N, "
-                 f"shear {report['standing_shear_N']:.2f} N")
-        _emit(args, report, text)
-        return 0
-
-    if c == "muscle-forces":
-        # Ipopt's MUMPS runs on small sparse blocks: threaded BLAS only adds system time
-        # (measured: 12 s of 28 s for a cycle). One thread unless the user says otherwise.
-        os.environ.setdefault("OMP_NUM_THREADS", "1")
-        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-        from .pipeline_model import TIMING_KEYS, muscle_forces, write_netcdf
-
-        if args.steps is not None and args.steps < 2:
-            raise InputError(f"--steps must be at least 2, got {args.steps}")
-        ds, summ = muscle_forces(args.subject, load_params(args.params), scheme=args.scheme,
-                                 angles=args.angles, n_steps=args.steps)
-        if args.out:
-            write_netcdf(ds, args.out)
-        if args.summary:                # the same for the same inputs: no timings
-            record = {k: v for k, v in summ.items() if k not in TIMING_KEYS}
-            write_text_atomic(args.summary, json.dumps(record, indent=2) + "\n")
-        text = (f"subject {summ['subject']} ({summ['scheme']}, {summ['steps']} steps"
-                f"{', SYNTHETIC kinematics' if summ['synthetic'] else ''}): max compression "
-                f"{summ['max_compression_N']:.1f} N, max shear {summ['max_shear_N']:.1f} N, "
-                f"EOM residual {summ['max_eom_residual']:.1e}, solved in "
-                f"{summ['solve_time_s']:.1f} s\n"
-                + "  ".join(f"{g} {100 * a:.0f}%" for g, a in summ["max_activation"].items()))
-        _emit(args, summ, text)
-        return 0
-
-    if c == "tables-6":
-        from .pipeline_model import tables_6
-
-        subjects = load_params(args.params)["model"]["subjects"]
-        paths = [Path(args.results) / f"sub{k}.nc" for k in subjects]
-        missing = [str(p) for p in paths if not p.exists()]
-        if missing:
-            raise InputError(f"no muscle-force result for {', '.join(missing)}; run "
-                             f"`trunkdyn muscle-forces` (or `dvc repro`) first")
-        rows = tables_6(paths, args.out)
-        _emit(args, {"rows": rows}, f"{len(rows)} rows → {args.out}")
-        return 0
-
-    if c == "cohort":
-        from .stats import rm_anova
-
-        from .parallel import show_progress
-
-        params = load_params(args.params)
-        if args.workers is not None and args.workers < 0:
-            raise InputError(f"--workers must be at least 0, got {args.workers}")
-        df = pipeline.analyze_cohort(args.raw, params, workers=args.workers,
-                                     scheduler_address=args.scheduler,
-                                     progress=show_progress(args.progress))
-        if args.out:
-            write_text_atomic(args.out, df.to_csv(index=False))
-        table = rm_anova(df, "lambda_max")
-        payload = {"trials": len(df),
-                   "effects": {e: {"F": float(r.F), "p": float(r.p)} for e, r in table.iterrows()},
-                   "mean_lambda_max": {k: float(v) for k, v in
-                                       df.groupby("fatigue")["lambda_max"].mean().items()}}
-        _emit(args, payload, f"{len(df)} trials\n" + table.to_string())
-        return 0
-    raise AssertionError(c)  # pragma: no cover
 
 
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        code = run(args)
+        payload, text = args.func(args)
+        print(json.dumps(payload, indent=2, sort_keys=False) if args.json else text)
         sys.stdout.flush()  # a closed pipe shows here, not at the interpreter's exit
-        return code
+        return 0
     except BrokenPipeError:
         # Output piped into a reader that stopped (`| head -1`): a quiet exit 0, as other
         # Unix tools do. Before OSError, of which it is a subclass. stdout goes to devnull

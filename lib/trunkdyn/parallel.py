@@ -4,7 +4,7 @@ One function, :func:`map_items`, runs ``fn(item)`` for every item
 
 - on an **existing Dask cluster** when a scheduler address is given (``params.yaml``
   ``compute.scheduler_address``, overridden by the environment variable
-  ``TRUNKDYN_SCHEDULER``; see :func:`compute_options`);
+  ``TRUNKDYN_SCHEDULER``; see :func:`scheduler_address`);
 - else on a **local cluster** of ``compute.workers`` worker processes with one thread
   each, started for the call and shut down after it;
 - else, with 0 or 1 workers, **in this process**, one item after the other (no cluster).
@@ -27,7 +27,7 @@ recompiled; the first run on a fresh checkout compiles them once.
 
 ``fn`` must be importable by the workers (a module-level function, or a
 :func:`functools.partial` of one), e.g. ``map_items(partial(muscle_forces,
-params=params), subjects)`` for the per-subject muscle forces.
+config=config), subjects)`` for the per-subject muscle forces.
 """
 
 from __future__ import annotations
@@ -37,9 +37,10 @@ import os
 import sys
 from typing import Any, Callable, Iterable
 
+from .config import DEFAULTS, Compute
 from .errors import ComputeError, InputError, TrunkdynError
 
-__all__ = ["ENV_SCHEDULER", "compute_options", "map_items", "progress_bar", "show_progress"]
+__all__ = ["ENV_SCHEDULER", "scheduler_address", "map_items", "progress_bar", "show_progress"]
 
 #: Environment variable naming a Dask scheduler (``tcp://host:8786``); overrides params.
 ENV_SCHEDULER = "TRUNKDYN_SCHEDULER"
@@ -48,31 +49,12 @@ ENV_SCHEDULER = "TRUNKDYN_SCHEDULER"
 CONNECT_TIMEOUT_S = 20.0
 
 
-def compute_options(params: dict | None = None, *, environ=None) -> dict:
-    """Where to compute: ``{"scheduler_address": str | None, "workers": int}``.
-
-    Parameters
-    ----------
-    params : dict, optional
-        Study parameters (:func:`trunkdyn.params.load_params`); their ``compute`` section
-        (defaults: no scheduler address, 2 workers).
-    environ : mapping, optional
-        Environment (default ``os.environ``); a non-empty ``TRUNKDYN_SCHEDULER`` replaces
-        ``compute.scheduler_address``.
-    """
-    from .params import DEFAULTS
-
-    comp = dict(DEFAULTS["compute"], **((params or {}).get("compute") or {}))
+def scheduler_address(compute: Compute = DEFAULTS.compute, *, environ=None) -> str | None:
+    """The Dask scheduler to compute on: a non-empty ``TRUNKDYN_SCHEDULER`` in
+    ``environ`` (default ``os.environ``), else ``compute.scheduler_address`` (None: this
+    machine)."""
     env = os.environ if environ is None else environ
-    address = env.get(ENV_SCHEDULER) or comp["scheduler_address"]
-    workers = comp["workers"]
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
-        raise InputError(f"parameter 'compute.workers' must be a whole number ≥ 0, "
-                         f"got {workers!r}")
-    if address is not None and not (isinstance(address, str) and address.strip()):
-        raise InputError(f"parameter 'compute.scheduler_address' must be an address such "
-                         f"as tcp://host:8786, got {address!r}")
-    return {"scheduler_address": address, "workers": workers}
+    return env.get(ENV_SCHEDULER) or compute.scheduler_address
 
 
 def show_progress(flag: bool | None = None, stream=None) -> bool:

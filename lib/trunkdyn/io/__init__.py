@@ -4,14 +4,16 @@
 - :func:`read_c3d`: C3D files (via ``ezc3d``), see :mod:`trunkdyn.io.c3d` for the content read.
 - :func:`read_recording`: either of the above, chosen by file suffix.
 - :func:`read_series`: a one-column CSV, ``-`` (stdin) or ``.npy`` series.
+- :func:`write_netcdf` / :func:`read_netcdf`: the study's labelled results.
 """
 
 from .atomic import atomic_path, write_text_atomic
+from .netcdf import read_netcdf, write_netcdf
 from .sensor_export import read_sensor_export, write_sensor_export
 from .series import read_series
 
 __all__ = ["atomic_path", "write_text_atomic", "read_sensor_export", "write_sensor_export",
-           "read_series", "read_c3d", "read_recording"]
+           "read_series", "read_c3d", "read_recording", "write_netcdf", "read_netcdf"]
 
 
 def read_c3d(path, **kwargs):

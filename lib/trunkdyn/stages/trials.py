@@ -1,0 +1,143 @@
+"""Stage ``trials``: one recording → preprocessing, AMI delay, FNN dimension and λmax.
+
+:func:`analyze_recording` is the whole per-trial analysis of Chapter 3 on a recording
+read by :mod:`trunkdyn.io`; :func:`trials` is the DVC stage, one subject × condition
+(its replicates), one small netCDF per trial.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import partial
+from pathlib import Path
+
+from .. import __version__
+from .. import kinematics as kin
+from .. import stability as st
+from ..config import DEFAULTS, Config, Preprocess, Stability
+from ..errors import InputError
+from ..io import read_recording, write_netcdf
+
+__all__ = ["analyze_recording", "analyze_trial", "trials", "trial_payload"]
+
+
+def analyze_recording(ds, preprocess: Preprocess = DEFAULTS.preprocess,
+                      stability: Stability = DEFAULTS.stability):
+    """Preprocess one recording and compute delay, dimension and λmax.
+
+    λmax uses the fixed ``stability.dim`` and ``stability.delay_samples`` (the
+    dissertation's n = 6, Td = 200 ms "to ensure that all trials were treated similarly");
+    the AMI delay and FNN dimension of the trial are reported beside it.
+
+    Returns
+    -------
+    xarray.Dataset
+        Scalars ``lambda_max`` (1/s), ``lambda_per_cycle``, ``delay`` (samples, AMI),
+        ``dimension`` (FNN), ``cycles_detected``; curves ``x`` (sample), ``divergence``
+        (lag_time), ``ami`` (lag), ``fnn`` (dim); attrs with the preprocessing summary.
+    """
+    import xarray as xr
+
+    pre = preprocess.feed(kin.preprocess, ds)
+    x = pre.x
+    delay = stability.ami.feed(st.ami_delay, x)
+    theiler = stability.theiler_samples
+    if theiler is None:
+        theiler = st.mean_period(x)
+    dim = stability.fnn.feed(st.fnn_dimension, x, delay_samples=stability.delay_samples,
+                             theiler_samples=theiler, full_curve=False)
+    lyap = stability.feed(st.max_lyapunov, x, theiler_samples=theiler)
+    summary = pre.summary()
+    out = xr.Dataset(
+        {
+            "lambda_max": ((), lyap.lambda_max, {"units": "1/s", "long_name": "λmax (Rosenstein)"}),
+            "lambda_per_cycle": ((), lyap.lambda_per_cycle, {"units": "1/cycle"}),
+            "delay": ((), delay.delay, {"units": "samples", "long_name": "AMI first-minimum delay"}),
+            "dimension": ((), dim.dimension, {"long_name": "FNN embedding dimension"}),
+            "cycles_detected": ((), summary["cycles_detected"]),
+            "x": ("sample", x, {"units": "rad", "long_name": "norm of lumbar Euler angles"}),
+            "divergence": ("lag_time", lyap.divergence, {"units": "ln(rad)"}),
+            "ami": ("lag", delay.ami, {"units": "nats"}),
+            "fnn": ("fnn_dim", dim.fraction, {"long_name": "fraction of false neighbours"}),
+        },
+        coords={"lag_time": lyap.time, "lag": delay.lags, "fnn_dim": dim.dims},
+    )
+    out["lag_time"].attrs["units"] = "s"
+    out.attrs.update({
+        "source": str(ds.attrs.get("source", "")),
+        "synthetic": int(ds.attrs.get("synthetic", 0)),
+        "theiler_samples": int(theiler),
+        "embedding_dim_used": int(stability.dim),
+        "delay_samples_used": int(stability.delay_samples),
+        "dt_s": float(stability.dt_s),
+        "fit_start_s": float(stability.fit_s[0]), "fit_end_s": float(stability.fit_s[1]),
+        "kept_start_s": summary["kept_start_s"], "kept_end_s": summary["kept_end_s"],
+        "cycles_outside_tolerance": json.dumps(summary["cycles_outside_tolerance"]),
+        "max_flexion_deg": summary["max_flexion_deg"],
+        "delay_criterion": delay.criterion, "dimension_criterion": dim.criterion,
+        "trunkdyn_version": __version__,
+    })
+    if out.attrs["synthetic"]:
+        out.attrs["note"] = "SYNTHETIC DATA: computed from a trunkdyn.synth trial"
+    for key in ("subject", "condition", "lambda_true_per_s"):
+        if key in ds.attrs:
+            out.attrs[key] = ds.attrs[key]
+    return out
+
+
+def analyze_trial(path, preprocess: Preprocess = DEFAULTS.preprocess,
+                  stability: Stability = DEFAULTS.stability):
+    """:func:`analyze_recording` of a file (sensor export or C3D)."""
+    return analyze_recording(read_recording(path), preprocess, stability)
+
+
+def trial_payload(res, stability: Stability) -> dict:
+    """The JSON summary of one analysed trial (``trunkdyn trial --json``)."""
+    return {
+        "source": res.attrs["source"], "synthetic": bool(res.attrs["synthetic"]),
+        "cycles_detected": int(res["cycles_detected"]),
+        "cycles_outside_tolerance": json.loads(res.attrs["cycles_outside_tolerance"]),
+        "kept_s": [res.attrs["kept_start_s"], res.attrs["kept_end_s"]],
+        "max_flexion_deg": res.attrs["max_flexion_deg"],
+        "delay": int(res["delay"]), "dimension": int(res["dimension"]),
+        "lambda_max": float(res["lambda_max"]),
+        "lambda_per_cycle": float(res["lambda_per_cycle"]),
+        "dim_used": stability.dim, "delay_used": stability.delay_samples,
+        "theiler": res.attrs["theiler_samples"],
+    }
+
+
+def _labelled_trial(path, preprocess: Preprocess, stability: Stability, subject: str):
+    """:func:`analyze_trial` with the subject and trial name in the attributes."""
+    res = analyze_trial(path, preprocess, stability)
+    res.attrs["subject"] = subject
+    res.attrs["condition"] = Path(path).stem
+    return res
+
+
+def trials(raw_dir, subject: str, condition: str, out_dir, config: Config, *,
+           progress: bool = False) -> list[str]:
+    """Analyse the replicates of one subject × condition; one netCDF per trial.
+
+    ``condition`` is ``<fatigue>_<task>_<pelvis>``; files
+    ``<raw_dir>/<subject>/<condition>_r<k>.exp`` (or ``.c3d``) are analysed, through
+    :func:`trunkdyn.parallel.map_items` on the Dask cluster of
+    ``compute.scheduler_address`` (or ``TRUNKDYN_SCHEDULER``) if one is given, else in
+    this process: a local cluster is not started for a stage's two replicates, since its
+    start-up exceeds their analysis (benchmarks/README.md). Every replicate is analysed
+    before any is written: a bad file leaves no output.
+    """
+    from ..parallel import map_items, scheduler_address
+
+    raw = Path(raw_dir) / subject
+    files = sorted(list(raw.glob(f"{condition}_r*.exp")) + list(raw.glob(f"{condition}_r*.c3d")))
+    if not files:
+        raise InputError(f"no trials {condition}_r*.exp or .c3d", source=str(raw))
+    results = map_items(partial(_labelled_trial, preprocess=config.preprocess,
+                                stability=config.stability, subject=subject), files,
+                        scheduler_address=scheduler_address(config.compute), workers=1,
+                        progress=progress, label=f"{subject} {condition}")
+    targets = [Path(out_dir) / subject / f"{f.stem}.nc" for f in files]
+    for target, res in zip(targets, results):
+        write_netcdf(res, target)
+    return [str(target) for target in targets]
