@@ -5,7 +5,8 @@ stages:
     # SYNTHETIC cohort: 10 subjects x 16 trials in the sensor-export format (Appendix B).
     cmd: trunkdyn synth --out data/synthetic --params params.yaml
     deps:
-      - lib/trunkdyn/synth
+      - lib/trunkdyn/synth/cohort.py
+      - lib/trunkdyn/stages/synth.py
       - lib/trunkdyn/io/sensor_export.py
     params:
       - cohort.subjects
@@ -27,8 +28,7 @@ stages:
       - lib/trunkdyn/io
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
-      - lib/trunkdyn/pipeline.py
-      - lib/trunkdyn/parallel.py
+      - lib/trunkdyn/stages/trials.py
     params:
       - preprocess
       - stability
@@ -40,7 +40,7 @@ stages:
     cmd: trunkdyn aggregate --trials results/trials --out results/stability.nc --params params.yaml
     deps:
       - results/trials
-      - lib/trunkdyn/pipeline.py
+      - lib/trunkdyn/stages/aggregate.py
     params:
       - cohort
     outs:
@@ -51,7 +51,7 @@ stages:
     deps:
       - results/stability.nc
       - lib/trunkdyn/stats.py
-      - lib/trunkdyn/pipeline.py
+      - lib/trunkdyn/stages/stats.py
     outs:
       - results/stats/synthetic.json
 
@@ -61,7 +61,7 @@ stages:
     deps:
       - data/published/appendix_c_lambda.csv
       - lib/trunkdyn/stats.py
-      - lib/trunkdyn/pipeline.py
+      - lib/trunkdyn/stages/stats.py
     outs:
       - results/stats/published.json
 
@@ -76,7 +76,7 @@ stages:
       - lib/trunkdyn/sensitivity.py
       - lib/trunkdyn/stability
       - lib/trunkdyn/stats.py
-      - lib/trunkdyn/pipeline.py
+      - lib/trunkdyn/stages/sensitivity.py
     params:
       - sensitivity
       - stability
@@ -130,7 +130,7 @@ stages:
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
       - lib/trunkdyn/stats.py
-      - lib/trunkdyn/pipeline.py
+      - lib/trunkdyn/stages
       - data/published
       - data/synthetic/S01/before_symmetric_constrained_r1.exp
       - results/stability.nc
@@ -155,6 +155,7 @@ stages:
     deps:
       - lib/trunkdyn/synth/cycles.py
       - lib/trunkdyn/model/motion.py
+      - lib/trunkdyn/stages/cycles.py
       - data/published/table_6_2.csv
       - data/published/table_6_3.csv
     outs:
@@ -166,7 +167,7 @@ stages:
       cmd: trunkdyn rest-lengths --subject ${item} --params params.yaml --out results/rest_lengths/sub${item}.json
       deps:
         - lib/trunkdyn/model
-        - lib/trunkdyn/pipeline_model.py
+        - lib/trunkdyn/stages/rest_lengths.py
         - data/published/table_6_1.csv
         - data/published/appendix_c_rest_lengths.csv
         - data/published/appendix_c_standing_loads.csv
@@ -186,7 +187,7 @@ stages:
         - data/synthetic_cycles/sub${item}_angles.csv
         - lib/trunkdyn/model
         - lib/trunkdyn/optimize
-        - lib/trunkdyn/pipeline_model.py
+        - lib/trunkdyn/stages/muscle_forces.py
         - data/published/table_6_1.csv
       params:
         - model
@@ -199,7 +200,7 @@ stages:
     cmd: trunkdyn tables-6 results/muscles --params params.yaml --out results/model/tables_6.csv
     deps:
       - results/muscles
-      - lib/trunkdyn/pipeline_model.py
+      - lib/trunkdyn/stages/tables.py
       - data/published/table_6_4.csv
       - data/published/table_6_5.csv
     params:
@@ -251,7 +252,7 @@ stages:
       - lib/trunkdyn/explore.py
       - lib/trunkdyn/optimize
       - lib/trunkdyn/model
-      - lib/trunkdyn/pipeline_model.py
+      - lib/trunkdyn/stages/muscle_forces.py
     params:
       - model
       - muscle_forces

@@ -6,7 +6,7 @@ A benchmark, not a test: it times and prints, and asserts nothing about speed.
    into a temporary directory, one subject per item through
    :func:`trunkdyn.parallel.map_items` (not timed as analysis; its time is printed).
 2. Analyses every trial (read, preprocess, AMI, FNN, λmax: the ``trials`` stage's work)
-   with :func:`trunkdyn.pipeline.analyze_cohort` on a local Dask cluster of ``--workers``
+   with :func:`trunkdyn.stages.cohort.analyze_cohort` on a local Dask cluster of ``--workers``
    worker processes. The time includes starting the cluster and each worker's imports.
 3. Analyses the trials of the first ``--serial-subjects`` subjects in this process
    (no cluster) and reports the throughput ratio, and whether those λmax values are
@@ -34,10 +34,12 @@ import time
 from functools import partial
 from pathlib import Path
 
-from trunkdyn import __version__, pipeline
+from trunkdyn import __version__
+from trunkdyn.config import DEFAULTS
+from trunkdyn.design import subject_name
 from trunkdyn.parallel import map_items
-from trunkdyn.params import load_params, synth_params
-from trunkdyn.synth.cohort import subject_name, write_cohort
+from trunkdyn.stages.cohort import analyze_cohort
+from trunkdyn.synth.cohort import write_cohort
 
 
 def _load() -> float:
@@ -63,9 +65,9 @@ def main(argv=None) -> int:
     ap.add_argument("--dir", default=None, help="synthesise here (kept) instead of a temp dir")
     args = ap.parse_args(argv)
 
-    params = load_params()
-    params["cohort"]["subjects"] = [subject_name(k) for k in range(1, args.subjects + 1)]
-    sp = synth_params(params)
+    config = DEFAULTS.updated(
+        {"cohort": {"subjects": [subject_name(k) for k in range(1, args.subjects + 1)]}})
+    sp = config.synth
     root = Path(args.dir) if args.dir else Path(tempfile.mkdtemp(prefix="trunkdyn-bench-"))
     raw = root / "raw"
     report = {"synthetic": True, "trunkdyn_version": __version__,
@@ -86,8 +88,7 @@ def main(argv=None) -> int:
 
         report["load_1min"]["cluster_start"] = _load()
         c0, t0 = _cpu(resource.RUSAGE_CHILDREN), time.perf_counter()
-        df = pipeline.analyze_cohort(raw, params, workers=args.workers,
-                                     progress=sys.stderr.isatty())
+        df = analyze_cohort(raw, config, workers=args.workers, progress=sys.stderr.isatty())
         wall = time.perf_counter() - t0
         cpu = _cpu(resource.RUSAGE_CHILDREN) - c0  # the workers, reaped when the cluster closes
         report["load_1min"]["cluster_end"] = _load()
@@ -105,7 +106,7 @@ def main(argv=None) -> int:
             shutil.copytree(raw / name, sub / name)
         report["load_1min"]["serial_start"] = _load()
         c0, t0 = _cpu(resource.RUSAGE_SELF), time.perf_counter()
-        serial = pipeline.analyze_cohort(sub, params, workers=1)
+        serial = analyze_cohort(sub, config, workers=1)
         s_wall = time.perf_counter() - t0
         s_cpu = _cpu(resource.RUSAGE_SELF) - c0
         report["load_1min"]["serial_end"] = _load()

@@ -49,17 +49,16 @@ def main(argv=None) -> int:
     from trunkdyn.errors import SolverError
     from trunkdyn.optimize import bridge, schemes as sc
     from trunkdyn.optimize.baseline import solve_step_penalty
-    from trunkdyn.params import load_params
-    from trunkdyn.pipeline_model import kinematics, problem_for, setup_for
+    from trunkdyn.config import DEFAULTS
+    from trunkdyn.stages.muscle_forces import kinematics, problem_for, setup_for
 
-    params = load_params()
-    params["muscle_forces"]["n_steps"] = args.steps
-    kin = kinematics(args.subject, params)
-    setup = setup_for(args.subject, params, kin)
+    config = DEFAULTS.updated({"muscle_forces": {"n_steps": args.steps}})
+    kin = kinematics(args.subject, config.muscle_forces.n_steps)
+    setup = setup_for(args.subject, config.model, kin)
     out: dict = {"subject": args.subject, "steps": args.steps, "muscles": setup.n_muscles}
 
     t0 = time.perf_counter()
-    problem = problem_for(setup, kin, params)
+    problem = problem_for(setup, kin, config.muscle_forces)
     out["build_s"] = time.perf_counter() - t0
     print(f"subject {args.subject}: {setup.n_muscles} muscle pairs, {args.steps} steps; "
           f"Pyomo model + CasADi translation {out['build_s']:.1f} s")
@@ -74,10 +73,10 @@ def main(argv=None) -> int:
           f"iterations, EOM residual {out['simultaneous_eom_residual']:.1e}")
 
     out["per_step_scheme"] = {}
-    for h in sorted({1, sc.PER_STEP_HORIZON}):
+    for h in sorted({1, config.muscle_forces.look_ahead_steps}):
         t0 = time.perf_counter()
         try:
-            steps = sc.solve_per_step(problem, kin, horizon=h)
+            steps = sc.solve_per_step(problem, kin, look_ahead_steps=h)
             ds_h = sc.to_dataset(problem, steps, kin, synthetic=True)
             r = {"ok": True, "s": time.perf_counter() - t0,
                  "median_step_s": float(np.median(steps.solve_s)),
@@ -160,8 +159,8 @@ def main(argv=None) -> int:
               f"EOM residual ≤ {max(sq_res):.1e}")
     cycles = {}
     for sid in [int(v) for v in args.cycle_subjects.split(",") if v.strip()]:
-        kin_s = kinematics(sid, params)
-        prob_s = problem_for(setup_for(sid, params, kin_s), kin_s, params)
+        kin_s = kinematics(sid, config.muscle_forces.n_steps)
+        prob_s = problem_for(setup_for(sid, config.model, kin_s), kin_s, config.muscle_forces)
         t0 = time.perf_counter()
         sol = sc.solve_simultaneous(prob_s, kin_s)
         cycles[str(sid)] = {"s": time.perf_counter() - t0,

@@ -21,8 +21,8 @@ What it measures (see benchmarks/README.md for the details and the caveats):
    neurokit2.complexity_delay("fraser1986") / complexity_dimension("fnn", "afnn").
 4. Peak memory (ru_maxrss and tracemalloc) and wall time of trunkdyn's max_lyapunov at
    N = 20000, in a subprocess.
-5. Whole-cohort throughput: trunkdyn.pipeline.synth_stage (160 SYNTHETIC trials) then
-   trunkdyn.pipeline.analyze_cohort(workers=2).
+5. Whole-cohort throughput: trunkdyn.stages.synth.synth (160 SYNTHETIC trials) then
+   trunkdyn.stages.cohort.analyze_cohort(workers=2).
 
 It is a benchmark, not a test: nothing is asserted on times. The summary table is printed
 and written as JSON (``--json``, default benchmarks/out/stability.json).
@@ -177,14 +177,15 @@ def trunk_series(workdir: Path, n: int) -> tuple[np.ndarray, dict]:
     """
     from trunkdyn.io import read_sensor_export, write_sensor_export
     from trunkdyn.kinematics import preprocess
-    from trunkdyn.synth.cohort import SynthParams, simulate_trial, trial_rotations
+    from trunkdyn.config import Synth
+    from trunkdyn.synth.cohort import simulate_trial, trial_rotations
 
     if n == 6000:
         duration, keep = 60.0, 20
     else:
         keep = int(round(n / 300.0))
         duration = float(np.ceil((keep + 10) * 1.92 / 10.0) * 10.0 + 10.0)
-    p = SynthParams(duration_s=duration)
+    p = Synth(duration_s=duration)
     sim = simulate_trial(p, 1, "before", "symmetric", "constrained", 1)
     t10, s1 = trial_rotations(p, sim)
     path = workdir / f"trunk_{n}.exp"
@@ -224,8 +225,8 @@ def _lyap_callable(method: str, dt: float, theiler: int, h: int):
         horizon = h * dt
 
         def run(x):
-            r = max_lyapunov(x, dt=dt, dim=DIM, delay=LAG, theiler=theiler,
-                             horizon=horizon, fit=(0.0, horizon))
+            r = max_lyapunov(x, dt_s=dt, dim=DIM, delay_samples=LAG, theiler_samples=theiler,
+                             horizon_s=horizon, fit_s=(0.0, horizon))
             if r.divergence.size != h + 1:
                 raise RuntimeError(f"trunkdyn horizon gave {r.divergence.size - 1} steps, not {h}")
             return r.lambda_max, r.divergence
@@ -330,8 +331,8 @@ def bench_ami_fnn(x: np.ndarray, theiler: int, repeats: int, slow_s: float) -> d
         b, t, r = best_of(lambda: ami_delay(x, max_lag=AMI_MAX_LAG), max(repeats, 5))
         out["trunkdyn_ami"] = {"best_s": b, "times_s": t, "delay": r.delay,
                                "criterion": r.criterion}
-        b, t, r = best_of(lambda: fnn_dimension(x, delay=LAG, max_dim=FNN_MAX_DIM,
-                                                theiler=theiler), max(repeats, 5))
+        b, t, r = best_of(lambda: fnn_dimension(x, delay_samples=LAG, max_dim=FNN_MAX_DIM,
+                                                theiler_samples=theiler), max(repeats, 5))
         out["trunkdyn_fnn"] = {"best_s": b, "times_s": t, "dimension": r.dimension,
                                "criterion": r.criterion, "fraction": r.fraction.tolist()}
         frac_td = r.fraction
@@ -360,40 +361,34 @@ def bench_cohort(workdir: Path, workers: int) -> dict:
     from trunkdyn import kinematics as kin
     from trunkdyn import stability as st
     from trunkdyn.io import read_recording
-    from trunkdyn.params import load_params
-    from trunkdyn.pipeline import analyze_cohort, synth_stage
+    from trunkdyn.config import DEFAULTS
+    from trunkdyn.stages.cohort import analyze_cohort
+    from trunkdyn.stages.synth import synth
 
-    params = load_params()
+    config = DEFAULTS
     raw = workdir / "cohort"
     t0 = time.perf_counter()
-    info = synth_stage(raw, params)
+    info = synth(raw, config)
     t_synth = time.perf_counter() - t0
 
     # Per-stage time of one trial, serial, with the pipeline's settings (horizon 4 s).
     one = sorted(raw.glob("*/*.exp"))[0]
-    pp, sp = params["preprocess"], params["stability"]
+    pp, sp = config.preprocess, config.stability
     stages = {}
     b, _, ds = best_of(lambda: read_recording(one), 3)
     stages["read_recording"] = b
-    b, _, pre = best_of(lambda: kin.preprocess(
-        ds, method=pp["angles"], cutoff=pp["cutoff_hz"], order=pp["order"],
-        drop_first=pp["drop_first"], keep=pp["keep"], drop_last=pp["drop_last"],
-        n_samples=pp["resample"]), 3)
+    b, _, pre = best_of(lambda: pp.feed(kin.preprocess, ds), 3)
     stages["preprocess"] = b
     x = pre.x
     theiler = st.mean_period(x)
-    stages["ami_delay"] = best_of(lambda: st.ami_delay(x, bins=sp["ami_bins"],
-                                                       smooth=sp["ami_smooth"]), 3)[0]
-    stages["fnn_dimension"] = best_of(lambda: st.fnn_dimension(
-        x, delay=sp["delay_samples"], max_dim=sp["fnn_max_dim"], rtol=sp["fnn_rtol"],
-        atol=sp["fnn_atol"], threshold=sp["fnn_threshold"], theiler=theiler), 3)[0]
-    stages["max_lyapunov"] = best_of(lambda: st.max_lyapunov(
-        x, dt=sp["dt_s"], dim=sp["dim"], delay=sp["delay_samples"], theiler=theiler,
-        horizon=sp["horizon_s"], fit=tuple(sp["fit_s"]),
-        cycle_period=sp["cycle_period_s"]), 3)[0]
+    stages["ami_delay"] = best_of(lambda: sp.ami.feed(st.ami_delay, x), 3)[0]
+    stages["fnn_dimension"] = best_of(lambda: sp.fnn.feed(
+        st.fnn_dimension, x, delay_samples=sp.delay_samples, theiler_samples=theiler), 3)[0]
+    stages["max_lyapunov"] = best_of(lambda: sp.feed(st.max_lyapunov, x,
+                                                     theiler_samples=theiler), 3)[0]
 
     t0 = time.perf_counter()
-    table = analyze_cohort(raw, params, workers=workers)
+    table = analyze_cohort(raw, config, workers=workers)
     t_an = time.perf_counter() - t0
     return {"trials": int(len(table)), "subjects": int(info["subjects"]),
             "synth_stage_s": t_synth, "analyze_cohort_s": t_an, "workers": workers,
@@ -586,7 +581,7 @@ def main(argv=None) -> int:
         # 3. AMI + FNN ---------------------------------------------------------------
         print(f"\n[3] AMI delay + FNN dimension (in-process; load {_loadavg()})")
         print(f"  trunkdyn: ami_delay(max_lag={AMI_MAX_LAG}; 16 equal bins, nats, 9-lag "
-              "smoothed first minimum) + fnn_dimension(delay=30, max_dim=10, rtol 15, atol 2, "
+              "smoothed first minimum) + fnn_dimension(delay_samples=30, max_dim=10, rtol 15, atol 2, "
               "Theiler W, Euclidean, first d with ≤1 % false)")
         print(f"  neurokit2: complexity_delay(delay_max={AMI_MAX_LAG}, 'fraser1986': normalised "
               "MI of a Gaussian-smoothed 2-D histogram with per-lag Hacine-Gharbi bins, first "
@@ -697,7 +692,7 @@ def bench_ami_fnn_trunkdyn_only(x, theiler, repeats):
     from trunkdyn.stability import ami_delay, fnn_dimension
     b, t, r = best_of(lambda: ami_delay(x, max_lag=AMI_MAX_LAG), max(repeats, 5))
     out = {"trunkdyn_ami": {"best_s": b, "times_s": t, "delay": r.delay, "criterion": r.criterion}}
-    b, t, r = best_of(lambda: fnn_dimension(x, delay=LAG, max_dim=FNN_MAX_DIM, theiler=theiler),
+    b, t, r = best_of(lambda: fnn_dimension(x, delay_samples=LAG, max_dim=FNN_MAX_DIM, theiler_samples=theiler),
                       max(repeats, 5))
     out["trunkdyn_fnn"] = {"best_s": b, "times_s": t, "dimension": r.dimension,
                            "criterion": r.criterion, "fraction": r.fraction.tolist()}

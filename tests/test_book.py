@@ -70,7 +70,8 @@ def _tiny_sources(src: Path) -> list[Path]:
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     """Two tiny executed chapter notebooks, a data directory, and the book built from them."""
-    from trunkdyn.synth import SynthParams, write_cohort
+    from trunkdyn.config import Synth
+    from trunkdyn.synth import write_cohort
 
     tmp = tmp_path_factory.mktemp("book")
     nbdir = tmp / "notebooks"
@@ -81,7 +82,7 @@ def tiny(tmp_path_factory):
     _notebook(nbdir / "scratch.ipynb", [new_markdown_cell("# not a chapter")])
     data = tmp / "data"
     shutil.copytree(ROOT / "data" / "published", data / "published")
-    write_cohort(data / "synthetic", SynthParams(), subjects=[1],
+    write_cohort(data / "synthetic", Synth(), subjects=[1],
                  trials=[("before", "symmetric", "free", 1)])
     out = tmp / "out" / "book"
     info = bk.build_book(nbdir, out, data_dir=data)

@@ -2,8 +2,8 @@
 
 The pipeline's outputs are not in git (results/ is DVC output), so a small set of results
 files with the real schema is built in a temporary directory by the library's own writers
-(``trunkdyn stats``, ``trunkdyn rest-lengths``, ``pipeline_model.tables_6`` and
-``pipeline_model.summary`` on a small muscle-force Dataset) and both notebooks are executed
+(``trunkdyn stats``, ``trunkdyn rest-lengths``, ``stages.tables.tables_6`` and
+``stages.muscle_forces.summary`` on a small muscle-force Dataset) and both notebooks are executed
 against it; against /work/main/results only when that exists.
 """
 
@@ -25,8 +25,9 @@ from trunkdyn.cli import main as cli_main
 from trunkdyn.errors import InputError
 from trunkdyn.io.atomic import write_text_atomic
 from trunkdyn.notebook import run_notebook
-from trunkdyn.pipeline_model import summary as muscle_summary
-from trunkdyn.pipeline_model import tables_6, write_netcdf
+from trunkdyn.io import write_netcdf
+from trunkdyn.stages.muscle_forces import summary as muscle_summary
+from trunkdyn.stages.tables import tables_6
 
 from .conftest import DISSERTATION, ROOT, notebook_outputs
 

@@ -13,17 +13,18 @@ those values.
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from . import stability as st
+from .config import DEFAULTS, Config, CostParameters, Stability
 from .errors import InputError, SolverError
+from .optimize.formulation import STATE, metabolic_power
 
 __all__ = ["DivergenceView", "divergence_view", "trial_series", "plot_divergence",
-           "StepView", "STEP_OVERRIDES", "resolve_step", "stored_step", "step_power", "plot_step",
+           "StepView", "STEP_OVERRIDES", "step_parameters", "resolve_step", "stored_step", "plot_step",
            "show_widgets", "widgets_enabled", "ENV_WIDGETS", "WIDGETS_NOTE",
            "divergence_controls", "step_controls"]
 
@@ -37,67 +38,43 @@ class DivergenceView(NamedTuple):
     fit_line: tuple           # ((t_start, t_end), (y_start, y_end)) of the fitted line
 
 
-def divergence_view(series, dim: int = st.DIM, delay: int = st.DELAY_SAMPLES,
-                    fit: tuple = st.FIT_S, theiler: int | None = None, *,
-                    dt: float = st.DT_S, horizon: float = st.HORIZON_S) -> DivergenceView:
+def divergence_view(series, stability: Stability = DEFAULTS.stability,
+                    **overrides) -> DivergenceView:
     """Divergence curve, λmax and the fitted line of ``series`` for one choice of parameters.
 
     Parameters
     ----------
     series : array (N,)
         A preprocessed series x(t) (e.g. :func:`trial_series`).
-    dim, delay : int
-        Embedding dimension n and delay Td (samples); defaults Chapter 3's 6 and 30.
-    fit : (float, float)
-        Fit window, s (default 0-1.5 s, Appendix B).
-    theiler : int, optional
-        Theiler window, samples (default the mean period of the series).
-    dt, horizon : float
-        Sampling interval and curve length, s (defaults 1/150 s and 4 s, Appendix B).
+    stability : trunkdyn.config.Stability
+        The settings (default the study's: n = 6, Td = 30 samples, fit 0-1.5 s, ...).
+    **overrides
+        Keyword arguments of :func:`trunkdyn.stability.max_lyapunov` that replace the
+        section's (``dim``, ``delay_samples``, ``fit_s``, ``theiler_samples``, ...).
 
     Returns
     -------
     DivergenceView
         Exactly :func:`trunkdyn.stability.max_lyapunov`'s curve and λmax.
     """
-    r = st.max_lyapunov(series, dt=dt, dim=dim, delay=delay, theiler=theiler,
-                        horizon=horizon, fit=tuple(fit))
+    r = stability.feed(st.max_lyapunov, series, **overrides)
     ft = (float(r.fit[0]), float(r.fit[1]))
     line = (ft, tuple(float(r.intercept + r.lambda_max * t) for t in ft))
     return DivergenceView(r.time, r.divergence, float(r.lambda_max), line)
 
 
 def trial_series(path) -> dict:
-    """The series and settings stored by ``trunkdyn trials`` for one trial.
+    """The series and settings stored by ``trunkdyn trials`` for one trial
+    (:func:`trunkdyn.io.trials.read_trial_series`), with a ``label`` for plots and
+    ``lambda_max`` (1/s, as stored)."""
+    from .io.trials import read_trial_series
 
-    Returns
-    -------
-    dict
-        ``x`` (rad), ``theiler`` (samples), ``dt`` (s), ``lambda_max`` (1/s, as stored),
-        ``dim``, ``delay``, ``fit`` (s), ``horizon`` (s), ``label``, ``synthetic``.
-    """
-    import xarray as xr
-
-    path = Path(path)
-    try:
-        with xr.open_dataset(path, engine="scipy") as ds:
-            if "x" not in ds:
-                raise InputError("holds no preprocessed series x (not a `trunkdyn trials` "
-                                 "output)", source=str(path))
-            a = ds.attrs
-            syn = bool(int(a.get("synthetic", 0)))
-            return {"x": np.asarray(ds["x"].values, float),
-                    "theiler": int(a["theiler_samples"]), "dt": float(a["dt_s"]),
-                    "lambda_max": float(ds["lambda_max"]),
-                    "dim": int(a["embedding_dim_used"]), "delay": int(a["delay_samples_used"]),
-                    "fit": (float(a["fit_start_s"]), float(a["fit_end_s"])),
-                    "horizon": float(ds["lag_time"].values[-1]),
-                    "label": (f"{a.get('subject', path.parent.name)} "
-                              f"{a.get('condition', path.stem)}"
-                              + (" (SYNTHETIC)" if syn else "")),
-                    "synthetic": syn}
-    except FileNotFoundError:
-        raise InputError("no such trial result", source=str(path)) from None
+    t = read_trial_series(path)
+    p = Path(path)
+    t["lambda_max"] = t["stored_lambda_max"]
+    t["synthetic"] = bool(t["synthetic"])
+    t["label"] = (f"{t['subject']} {p.stem}" + (" (SYNTHETIC)" if t["synthetic"] else ""))
+    return t
 
 
 def plot_divergence(ax, view: DivergenceView, *, title: str = "", reference=None) -> None:
@@ -118,16 +95,44 @@ def plot_divergence(ax, view: DivergenceView, *, title: str = "", reference=None
 
 # --------------------------------------------------------------------------- muscle forces
 
-#: Parameters :func:`resolve_step` can change: name → (params section, key, unit).
+#: Parameters :func:`resolve_step` can change: name (the configuration field) → (its path
+#: in :class:`trunkdyn.config.Config`, unit).
 STEP_OVERRIDES = {
-    "k_axial_N_m": ("model", "k_axial_N_m", "N/m"),
-    "k_shear_N_m": ("model", "k_shear_N_m", "N/m"),
-    "k_rot_N_m_rad": ("model", "k_rot_N_m_rad", "N·m/rad"),
-    "stiffness_gain": ("model", "stiffness_gain", "1 (eq. 5.10 q)"),
-    "damping_gain_s": ("model", "damping_gain_s", "s (eq. 5.10 c)"),
-    "cost_sin_coefficient": ("muscle_forces", "cost_sin_coefficient", "W/kg (eq. 5.18)"),
-    "cost_cos_coefficient": ("muscle_forces", "cost_cos_coefficient", "W/kg (eq. 5.18)"),
+    "k_axial_N_m": (("model", "discs"), "N/m"),
+    "k_shear_N_m": (("model", "discs"), "N/m"),
+    "k_rot_N_m_rad": (("model", "discs"), "N·m/rad"),
+    "stiffness_gain": (("model", "hill"), "1 (eq. 5.10 q)"),
+    "damping_gain_s": (("model", "hill"), "s (eq. 5.10 c)"),
+    "sin_coefficient_W_kg": (("muscle_forces", "cost"), "W/kg (eq. 5.18)"),
+    "cos_coefficient_W_kg": (("muscle_forces", "cost"), "W/kg (eq. 5.18)"),
 }
+
+
+def step_parameters(config: Config) -> dict:
+    """The values of :data:`STEP_OVERRIDES` in ``config``."""
+    out = {}
+    for name, (path, _unit) in STEP_OVERRIDES.items():
+        node = config
+        for part in path:
+            node = getattr(node, part)
+        out[name] = getattr(node, name)
+    return out
+
+
+def _with_overrides(config: Config, overrides: dict) -> Config:
+    unknown = sorted(set(overrides) - set(STEP_OVERRIDES))
+    if unknown:
+        raise InputError(f"unknown parameter(s) {', '.join(unknown)}; resolve_step changes "
+                         f"{', '.join(STEP_OVERRIDES)}")
+    changes: dict = {}
+    for name, value in overrides.items():
+        if value is None:
+            continue
+        node = changes
+        for part in STEP_OVERRIDES[name][0]:
+            node = node.setdefault(part, {})
+        node[name] = float(value)
+    return config.updated(changes) if changes else config
 
 
 class StepView(NamedTuple):
@@ -146,8 +151,7 @@ class StepView(NamedTuple):
     parameters: dict            # the values of STEP_OVERRIDES used
 
 
-_STATE = ("y_mm", "vy_mm_s", "ay_mm_s2", "z_mm", "vz_mm_s", "az_mm_s2")
-#: Variables of a muscle-forces Dataset holding each state of :data:`_STATE` (SI).
+#: Variables of a muscle-forces Dataset holding each state of :data:`STATE` (SI).
 _STORED = {"y_mm": "y_m", "vy_mm_s": "y_dot_m_s", "ay_mm_s2": "y_ddot_m_s2",
            "z_mm": "z_m", "vz_mm_s": "z_dot_m_s", "az_mm_s2": "z_ddot_m_s2"}
 
@@ -155,12 +159,11 @@ _STORED = {"y_mm": "y_m", "vy_mm_s": "y_dot_m_s", "ay_mm_s2": "y_ddot_m_s2",
 def _load_stored(stored):
     import xarray as xr
 
+    from .io import read_netcdf
+
     if stored is None or isinstance(stored, xr.Dataset):
         return stored
-    try:
-        return xr.load_dataset(stored, engine="scipy")
-    except FileNotFoundError:
-        raise InputError("no such muscle-forces result", source=str(stored)) from None
+    return read_netcdf(stored, stage="muscle_forces")
 
 
 def _solve_after(problem, kin, step: int, stored):
@@ -173,7 +176,7 @@ def _solve_after(problem, kin, step: int, stored):
     for name in ("theta", "theta_dot", "theta_ddot"):
         p[pos[name]] = np.asarray(kin[name].values[step], float)
     prev = stored.isel(time=step - 1)
-    for name in _STATE:
+    for name in STATE:
         p[pos[f"prev_{name}"]] = 1e3 * np.asarray(prev[_STORED[name]].values, float)
     one = kin.isel(time=[step])
     x0 = sc.initial_guess(problem, one)[0]
@@ -183,7 +186,7 @@ def _solve_after(problem, kin, step: int, stored):
     return res.success, res.status, sol, one
 
 
-def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
+def resolve_step(subject: int = 1, step: int = 0, config: Config = DEFAULTS, *,
                  stored=None, angles=None, **overrides) -> StepView:
     """Re-solve time step ``step`` of a subject's cycle with changed model parameters.
 
@@ -201,8 +204,8 @@ def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
         Model subject 1-5 (Table 6.1).
     step : int
         Time step, 0 .. ``muscle_forces.n_steps`` − 1.
-    params : dict, optional
-        Study parameters (default: the library defaults = ``params.yaml``); its
+    config : trunkdyn.config.Config
+        Study configuration (default: the defaults = ``params.yaml``); its
         ``muscle_forces.n_steps`` must be the stored result's number of steps.
     stored : xarray.Dataset or path-like, optional
         The subject's stored cycle, whose step ``step − 1`` starts the step. The
@@ -212,7 +215,7 @@ def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
         Angle file (default: the subject's SYNTHETIC cycle).
     **overrides
         Any of :data:`STEP_OVERRIDES` (disc stiffnesses, the Hill gains q and c, the cost
-        coefficients of eq. 5.18), in the units of ``params.yaml``.
+        coefficients of eq. 5.18), in the units of ``params.yaml``; checked like it.
 
     Returns
     -------
@@ -222,20 +225,10 @@ def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
         NaN loads (so a slider can move on).
     """
     from .optimize import schemes as sc
-    from .params import load_params, model_options
-    from .pipeline_model import kinematics, problem_for, setup_for
+    from .stages.muscle_forces import kinematics, problem_for, setup_for
 
-    params = copy.deepcopy(load_params() if params is None else params)
-    unknown = sorted(set(overrides) - set(STEP_OVERRIDES))
-    if unknown:
-        raise InputError(f"unknown parameter(s) {', '.join(unknown)}; resolve_step changes "
-                         f"{', '.join(STEP_OVERRIDES)}")
-    for name, value in overrides.items():
-        section, key, _ = STEP_OVERRIDES[name]
-        if value is not None:
-            params[section][key] = float(value)
-    opt = model_options(params)                       # checks every value
-    kin = kinematics(subject, params, angles)
+    config = _with_overrides(config, overrides)
+    kin = kinematics(subject, config.muscle_forces.n_steps, angles)
     n = kin.sizes["time"]
     if isinstance(step, bool) or int(step) != step or not 0 <= step < n:
         raise InputError(f"step must be a whole number in 0..{n - 1}, got {step!r}")
@@ -250,9 +243,9 @@ def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
             raise InputError(f"the stored result has {stored.sizes['time']} steps; "
                              f"muscle_forces.n_steps gives {n} (use the params it was "
                              "solved with)")
-    used = {name: params[s][k] for name, (s, k, _) in STEP_OVERRIDES.items()}
-    setup = setup_for(subject, params, kin)
-    problem = problem_for(setup, kin, params)
+    used = step_parameters(config)
+    setup = setup_for(subject, config.model, kin)
+    problem = problem_for(setup, kin, config.muscle_forces)
     t_s = float(kin["time"].values[step])
     nan = float("nan")
     failed = StepView(subject, step, t_s, "", False, {}, nan, nan, nan, nan, used)
@@ -274,15 +267,15 @@ def resolve_step(subject: int = 1, step: int = 0, params: dict | None = None, *,
               for g in ds["group"].values}
     return StepView(subject, step, t_s, str(sol.status[row]), True, groups,
                     float(last["s1_compression_N"]), float(last["s1_shear_N"]),
-                    step_power(last["activation"].values, setup.mass_kg, opt["cost"]),
+                    metabolic_power(last["activation"].values, setup.mass_kg,
+                                    config.muscle_forces.cost),
                     float(np.abs(last["eom_residual"].values).max()), used)
 
 
-def stored_step(stored, step: int, cost=None) -> StepView:
+def stored_step(stored, step: int, cost: CostParameters) -> StepView:
     """Step ``step`` of a stored ``trunkdyn muscle-forces`` result as a :class:`StepView`
-    (no solve; ``cost`` defaults to eq. 5.18's coefficients)."""
-    from .optimize.formulation import COST
-
+    (no solve); its power with ``cost`` (``config.muscle_forces.cost``, the coefficients
+    the result was solved with)."""
     ds = _load_stored(stored)
     n = ds.sizes["time"]
     if isinstance(step, bool) or int(step) != step or not 0 <= step < n:
@@ -292,18 +285,8 @@ def stored_step(stored, step: int, cost=None) -> StepView:
     return StepView(int(ds.attrs["subject"]), int(step), float(s["time"]),
                     f"stored ({ds.attrs.get('scheme', '')} scheme)", True, groups,
                     float(s["s1_compression_N"]), float(s["s1_shear_N"]),
-                    step_power(s["activation"].values, ds["muscle_mass_kg"].values,
-                               COST if cost is None else cost),
+                    metabolic_power(s["activation"].values, ds["muscle_mass_kg"].values, cost),
                     float(np.abs(s["eom_residual"].values).max()), {})
-
-
-def step_power(alpha, mass_kg, cost) -> float:
-    """Metabolic power of one step, W (eq. 5.18; Anderson & Pandy 1999):
-    Σ m_k [a sin(α_k π/2) + b (1 − cos(α_k π/2))], a, b of ``cost`` (W/kg)."""
-    alpha = np.asarray(alpha, float)
-    return float(np.sum(np.asarray(mass_kg) * (
-        cost.sin_coefficient * np.sin(alpha * np.pi / 2)
-        + cost.cos_coefficient * (1 - np.cos(alpha * np.pi / 2)))))
 
 
 def plot_step(axes, view: StepView, *, reference: StepView | None = None,
@@ -402,7 +385,9 @@ def divergence_controls(trial_files, default_file, settings: dict, callback):
         ((start, end), s), ``theiler`` (samples) and ``horizon`` (s), as returned by
         :func:`trial_series`.
     callback : callable
-        ``callback(path, dim, delay, fit, theiler)``, called with the controls' values.
+        ``callback(path, dim, delay_samples, fit_s, theiler_samples)`` (the keyword
+        arguments of :func:`trunkdyn.stability.max_lyapunov`), called with the controls'
+        values.
 
     Returns
     -------
@@ -415,29 +400,29 @@ def divergence_controls(trial_files, default_file, settings: dict, callback):
         "path": widgets.Dropdown(options=[(f"{f.parent.name} {f.stem}", f) for f in trial_files],
                                  value=default_file, description="trial"),
         "dim": widgets.IntSlider(value=settings["dim"], min=2, max=10, description="n"),
-        "delay": widgets.IntSlider(value=settings["delay"], min=1, max=120,
-                                   description="Td (samples)"),
-        "fit": widgets.FloatRangeSlider(value=tuple(settings["fit"]), min=0.0,
-                                        max=settings["horizon"], step=0.05,
-                                        description="fit (s)"),
-        "theiler": widgets.IntSlider(value=settings["theiler"], min=0, max=600,
-                                     description="Theiler"),
+        "delay_samples": widgets.IntSlider(value=settings["delay"], min=1, max=120,
+                                           description="Td (samples)"),
+        "fit_s": widgets.FloatRangeSlider(value=tuple(settings["fit"]), min=0.0,
+                                          max=settings["horizon"], step=0.05,
+                                          description="fit (s)"),
+        "theiler_samples": widgets.IntSlider(value=settings["theiler"], min=0, max=600,
+                                             description="Theiler"),
     }
     return controls, _controls_box(controls, callback)
 
 
-def step_controls(n_steps: int, step: int, params: dict, callback):
+def step_controls(n_steps: int, step: int, config: Config, callback):
     """Notebook 06's controls: time step, disc stiffnesses, muscle gains, cost coefficients.
 
-    Each of :data:`STEP_OVERRIDES` starts at its value in ``params`` (study parameters);
+    Each of :data:`STEP_OVERRIDES` starts at its value in ``config``;
     the stiffnesses move on a log scale within a factor of 4 either way.
 
     Parameters
     ----------
     n_steps : int
         Steps of the stored cycle; ``step`` is the first one shown.
-    params : dict
-        Study parameters (:func:`trunkdyn.params.load_params`).
+    config : trunkdyn.config.Config
+        The study configuration (:func:`trunkdyn.config.load_config`).
     callback : callable
         ``callback(step, **overrides)``, called with the controls' values.
 
@@ -449,7 +434,7 @@ def step_controls(n_steps: int, step: int, params: dict, callback):
 
     if not 0 <= step < n_steps:
         raise InputError(f"time step {step} is outside the cycle's 0-{n_steps - 1}")
-    value = {k: params[sec][key] for k, (sec, key, _u) in STEP_OVERRIDES.items()}
+    value = step_parameters(config)
 
     def log_slider(name, label):
         v = value[name]
@@ -465,10 +450,10 @@ def step_controls(n_steps: int, step: int, params: dict, callback):
                                               description="q (eq. 5.10)"),
         "damping_gain_s": widgets.FloatSlider(value=value["damping_gain_s"], min=0.0, max=2.0,
                                               step=0.05, description="c (s, eq. 5.10)"),
-        "cost_sin_coefficient": widgets.FloatSlider(value=value["cost_sin_coefficient"],
+        "sin_coefficient_W_kg": widgets.FloatSlider(value=value["sin_coefficient_W_kg"],
                                                     min=0.0, max=80.0,
                                                     description="cost sin (W/kg)"),
-        "cost_cos_coefficient": widgets.FloatSlider(value=value["cost_cos_coefficient"],
+        "cos_coefficient_W_kg": widgets.FloatSlider(value=value["cos_coefficient_W_kg"],
                                                     min=0.0, max=120.0,
                                                     description="cost cos (W/kg)"),
     }

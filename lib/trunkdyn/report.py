@@ -284,9 +284,9 @@ def _reason(keys) -> str:
 def _subjects(subjects, params_yaml) -> list[int]:
     if subjects is not None:
         return [int(k) for k in subjects]
-    from .params import load_params
+    from .config import load_config
 
-    return [int(k) for k in load_params(params_yaml)["model"]["subjects"]]
+    return list(load_config(params_yaml).model.subjects)
 
 
 # --------------------------------------------------------------------------- the study map
