@@ -1,46 +1,18 @@
-"""The study's configuration: one frozen, typed model per section of ``params.yaml``.
-
-This module is the only place where a study parameter's default, type, unit, range and
-choices are written. Every field is named as the keyword argument of the library function
-it feeds (``Preprocess.cutoff_hz`` → ``kinematics.preprocess(cutoff_hz=...)``,
-``Stability.horizon_s`` → ``stability.max_lyapunov(horizon_s=...)``), so a section is passed
-down as an object and spread into a call with :meth:`Section.kwargs_for` /
-:meth:`Section.feed`; library functions called without a configuration take their defaults
-from :data:`DEFAULTS`, the same values.
-
-- :func:`load_config` reads ``params.yaml`` (any key or section left out takes its
-  default) and checks it once, raising :class:`~trunkdyn.errors.InputError` that names the
-  file, the line and the dotted key (``stability.dim``).
-- :func:`defaults_yaml` writes the defaults as a commented ``params.yaml`` (the committed
-  file is exactly this text; a test checks it).
-- :meth:`Config.updated` returns a copy with some values replaced, checked like the file
-  (the command line's overrides go through it).
-
-The models are pydantic (v2) models validated in strict JSON mode: a number is never
-taken from text, a whole number never from 6.5 or ``true``, and YAML lists become tuples.
-Sources of every default are in the field descriptions (they become the comments of
-``params.yaml``). This module imports nothing else of trunkdyn but its errors and the
-study design, so every layer can take its defaults from here.
-"""
+"""The sections of the configuration: their fields, defaults (with units and sources),
+types, ranges and choices, and :data:`DEFAULTS`, the dissertation's choices."""
 
 from __future__ import annotations
 
 import inspect
-import json
-import re
-from pathlib import Path
-from typing import Annotated, Any, Literal, Optional
+from typing import Annotated, Literal, Optional
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .design import CONDITIONS
-from .errors import InputError
+from ..design import CONDITIONS
 
 __all__ = ["Section", "Preprocess", "AMI", "FNN", "Stability", "Sensitivity", "Cohort",
            "Synth", "DiscProperties", "HillParameters", "Model", "CostParameters", "Bounds",
-           "BOUND_NAMES", "MuscleForces", "Compute", "Config", "DEFAULTS", "load_config",
-           "defaults_yaml", "config_from_dict"]
+           "BOUND_NAMES", "MuscleForces", "Compute", "Config", "DEFAULTS"]
 
 PositiveInt = Annotated[int, Field(gt=0)]
 NonNegativeInt = Annotated[int, Field(ge=0)]
@@ -80,8 +52,10 @@ class Section(BaseModel):
         InputError
             As :func:`load_config`, naming the dotted key.
         """
+        from .messages import validate
+
         data = _deep_merge(self.model_dump(mode="json"), changes)
-        return _validate(type(self), data, prefix=where)
+        return validate(type(self), data, prefix=where)
 
 
 # --------------------------------------------------------------------------- stability study
@@ -366,258 +340,3 @@ def _deep_merge(base: dict, over: dict) -> dict:
 
 #: The dissertation's choices: what every library function takes when given no config.
 DEFAULTS = Config()
-
-
-# --------------------------------------------------------------------------- reading
-
-def _loc_default(loc: tuple) -> Any:
-    """The default value at a location of the configuration (None if not a field)."""
-    node: Any = DEFAULTS
-    for part in loc:
-        if isinstance(node, BaseModel) and isinstance(part, str) and part in type(node).model_fields:
-            node = getattr(node, part)
-        elif isinstance(node, tuple) and isinstance(part, int) and part < len(node):
-            node = node[part]
-        else:
-            return None
-    return node
-
-
-def _kind(default) -> str:
-    if isinstance(default, bool):
-        return "true or false"
-    if isinstance(default, int):
-        return "a whole number"
-    if isinstance(default, float):
-        return "a number"
-    if isinstance(default, str):
-        return "text"
-    return "a value"
-
-
-def _given(data, loc: tuple):
-    """The value at ``loc`` in the input ``data`` (None if absent)."""
-    node = data
-    for part in loc:
-        try:
-            node = node[part]
-        except (KeyError, IndexError, TypeError):
-            return None
-    return node
-
-
-def _describe(error: dict, data=None) -> tuple[str, str]:
-    """(dotted key, problem) of one pydantic error on the input ``data``."""
-    loc = tuple(error["loc"])
-    keys = [p for p in loc if isinstance(p, str)]
-    where = ".".join(keys)
-    index = next((p for p in loc if isinstance(p, int)), None)
-    got = error.get("input")
-    kind = error["type"]
-    default = _loc_default(tuple(p for p in loc if isinstance(p, str)))
-    item = "" if index is None else f" (item {index + 1})"
-    shown = json.dumps(got, ensure_ascii=False) if not isinstance(got, str) else repr(got)
-    if kind == "extra_forbidden":
-        parent = _loc_default(tuple(keys[:-1]))
-        known = ", ".join(type(parent).model_fields) if isinstance(parent, BaseModel) else ""
-        return where, f"unknown parameter {where!r}; known: {known}"
-    if kind == "value_error" and not keys:
-        msg = str(error.get("ctx", {}).get("error", error["msg"]))
-        key, _, rest = msg.partition(": ")
-        return key, f"parameter {key!r}: {rest}"
-    if kind == "value_error":
-        msg = str(error.get("ctx", {}).get("error", error["msg"]))
-        sub, _, rest = msg.partition(": ")
-        full = f"{where}.{sub}" if rest and re.fullmatch(r"[a-z_0-9]+", sub) else where
-        return full, f"parameter {full!r}: {rest or msg}"
-    if kind == "missing" and index is not None and isinstance(default, tuple):
-        given = _given(data, tuple(keys))
-        count = len(given) if isinstance(given, list) else "?"
-        return where, f"parameter {where!r} must be a list of {len(default)} values, got {count} values"
-    if got is None and index is None:
-        if isinstance(default, BaseModel):
-            return where, (f"parameter {where!r} must be a mapping of keys (it is empty); "
-                           f"remove it to use the defaults")
-        return where, (f"parameter {where!r} has no value; give one or remove the line to "
-                       f"use the default ({json.dumps(default)})")
-    if kind in ("model_type", "model_attributes_type", "dict_type"):
-        return where, f"parameter {where!r} must be a mapping of keys, got {shown}"
-    if kind in ("int_type", "int_from_float", "int_parsing"):
-        want = "a whole number" + (" or null" if default is None and index is None else "")
-        return where, f"parameter {where!r}{item} must be {want}, got {shown}"
-    if kind in ("float_type", "float_parsing", "finite_number"):
-        finite = " finite" if kind == "finite_number" else ""
-        return where, f"parameter {where!r}{item} must be a{finite} number, got {shown}"
-    if kind in ("bool_type", "bool_parsing"):
-        return where, f"parameter {where!r} must be true or false, got {shown}"
-    if kind in ("string_type",):
-        want = "text" + (" or null" if default is None else "")
-        return where, f"parameter {where!r}{item} must be {want}, got {shown}"
-    if kind == "literal_error":
-        allowed = ", ".join(re.findall(r"'([^']*)'", error["ctx"]["expected"]))
-        return where, f"parameter {where!r}{item} must be one of {allowed}, got {shown}"
-    if kind in ("tuple_type", "list_type"):
-        return where, f"parameter {where!r} must be a list, got {shown}"
-    if kind in ("too_long", "too_short"):
-        ctx = error.get("ctx", {})
-        if kind == "too_short" and ctx.get("min_length") == 1 and got == []:
-            return where, f"parameter {where!r} must be a non-empty list, got []"
-        n = len(default) if isinstance(default, tuple) else None
-        if n is not None and n == ctx.get("max_length", ctx.get("min_length")):
-            count = len(got) if isinstance(got, list) else shown
-            return where, f"parameter {where!r} must be a list of {n} values, got {count} values"
-        return where, f"parameter {where!r} has the wrong number of values ({error['msg']})"
-    if kind == "string_pattern_mismatch":
-        return where, f"parameter {where!r}{item}: {shown} is not of the form S01"
-    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
-        bound = {"greater_than": "greater than", "greater_than_equal": "at least",
-                 "less_than": "less than", "less_than_equal": "at most"}[kind]
-        limit = next(iter(error["ctx"].values()))
-        limit = f"{limit:g}" if isinstance(limit, (int, float)) else limit
-        return where, f"parameter {where!r}{item} must be {bound} {limit}, got {shown}"
-    return where, f"parameter {where!r}{item}: {error['msg']}"
-
-
-def _as_json(data) -> str:
-    try:
-        return json.dumps(data, allow_nan=True)
-    except TypeError:                                    # e.g. a YAML date
-        return json.dumps(data, default=str, allow_nan=True)
-
-
-def _validate(cls, data: dict, *, text: str | None = None, source: str | None = None,
-              prefix: str = ""):
-    """``cls`` (a :class:`Section`) from a mapping, checked; errors as InputError naming
-    the dotted key (``prefix`` + key) and, with ``text``, its line in ``source``."""
-    if not isinstance(data, dict):
-        raise InputError("must hold a mapping of sections", source=source)
-    try:
-        return cls.model_validate_json(_as_json(data))
-    except ValidationError as exc:
-        first = exc.errors(include_url=False)[0]
-        if prefix:
-            first = {**first, "loc": (*prefix.split("."), *first["loc"])}
-            data = _nest(prefix, data)
-        key, problem = _describe(first, data)
-        line = None if text is None or not key else _key_line(text, key)
-        raise InputError(problem, source=source,
-                         where=None if line is None else f"line {line}") from None
-
-
-def _nest(prefix: str, data: dict) -> dict:
-    for part in reversed(prefix.split(".")):
-        data = {part: data}
-    return data
-
-
-def config_from_dict(data: dict, *, text: str | None = None, source: str | None = None) -> Config:
-    """A :class:`Config` from a mapping of sections (as read from YAML), checked.
-
-    Raises
-    ------
-    InputError
-        Naming the dotted key (and, with ``text``, its line in ``source``).
-    """
-    return _validate(Config, data, text=text, source=source)
-
-
-def load_config(path: str | Path | None = None) -> Config:
-    """The configuration of ``path`` (a ``params.yaml``); :data:`DEFAULTS` without one.
-
-    A section or key left out takes its default. Everything given is checked: an unknown
-    key, a value of the wrong type, a list of the wrong length, a text value outside its
-    choices, a value out of range, or a key written with no value (YAML null) where the
-    default is not null raises :class:`~trunkdyn.errors.InputError` naming the file, the
-    line and the dotted key (``stability.dim``); so does invalid YAML (with its line).
-    """
-    if path is None:
-        return DEFAULTS
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such parameter file", source=str(path)) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, not a parameter file", source=str(path)) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}" if mark is not None else None
-        raise InputError(f"is not valid YAML ({getattr(exc, 'problem', exc)})",
-                         source=str(path), where=where) from None
-    return config_from_dict({} if data is None else data, text=text, source=str(path))
-
-
-def _key_line(text: str, dotted: str) -> int | None:
-    """1-based line of the key ``section.key`` in the YAML ``text`` (None if absent)."""
-    try:
-        node = yaml.compose(text)
-    except yaml.YAMLError:  # pragma: no cover - text was parsed before
-        return None
-    line = None
-    for part in dotted.split("."):
-        if not isinstance(node, yaml.MappingNode):
-            return line
-        for k, v in node.value:
-            if k.value == part:
-                line, node = k.start_mark.line + 1, v
-                break
-        else:
-            return line
-    return line
-
-
-# --------------------------------------------------------------------------- writing
-
-_HEADER = """\
-# trunkdyn study parameters. Defaults are the dissertation's choices; each line says its
-# unit and source. DVC tracks these sections, so changing one value reruns only the
-# stages that depend on it. Remove a key to fall back to the library default.
-# Every key is a keyword argument of the library function it feeds; the one definition of
-# the defaults, types and ranges is lib/trunkdyn/config.py (`trunkdyn params` prints this file).
-"""
-
-
-def _scalar(value) -> str:
-    return yaml.safe_dump(value, default_flow_style=True, width=1000).strip().removesuffix("\n...").removesuffix("...").strip()
-
-
-def _comment(text: str, indent: str, width: int = 92) -> list[str]:
-    import textwrap
-
-    return [f"{indent}# {line}" for line in textwrap.wrap(" ".join(text.split()),
-                                                          width - len(indent) - 2)]
-
-
-def _emit(model: BaseModel, indent: str) -> list[str]:
-    lines: list[str] = []
-    for name, field in type(model).model_fields.items():
-        value = getattr(model, name)
-        if isinstance(value, BaseModel):
-            lines += _comment(type(value).__doc__ or "", indent)
-            lines.append(f"{indent}{name}:")
-            lines += _emit(value, indent + "  ")
-            continue
-        rendered = _scalar(list(value) if isinstance(value, tuple) else value)
-        entry = f"{indent}{name}: {rendered}"
-        desc = field.description or ""
-        if desc and len(entry) + len(desc) + 3 <= 110:
-            lines.append(f"{entry:<{max(len(entry), len(indent) + 24)}} # {desc}")
-        else:
-            lines += _comment(desc, indent) if desc else []
-            lines.append(entry)
-    return lines
-
-
-def defaults_yaml(config: Config = DEFAULTS) -> str:
-    """``config`` as a commented ``params.yaml`` (sources and units from the descriptions)."""
-    out = [_HEADER.rstrip("\n")]
-    for name in type(config).model_fields:
-        section = getattr(config, name)
-        out.append("")
-        out += _comment(type(section).__doc__ or "", "")
-        out.append(f"{name}:")
-        out += _emit(section, "  ")
-    text = "\n".join(out) + "\n"
-    assert config_from_dict(yaml.safe_load(text)) == config    # the file reads back as written
-    return text
