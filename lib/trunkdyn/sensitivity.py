@@ -162,23 +162,35 @@ def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, 
     lams = map_items(_one_trial, jobs, scheduler_address=scheduler_address, workers=workers,
                      progress=progress, label="sensitivity")
     lam = np.array(lams)                                            # (trial, setting)
-
     keys = pd.DataFrame([{k: t[k] for k in _DIMS} for t in trials])
     if keys.duplicated().any():
         raise InputError("two result files describe the same trial: "
                          f"{keys[keys.duplicated()].iloc[0].to_dict()}")
+    wide = _trial_table(keys, lam, trials)
+    anova = _anova_per_setting(keys, lam)
+    ds = _dataset(wide, anova, setting_list)
+    _describe_dataset(ds, trials, setting_list[0], dt, horizon)
+    return ds
+
+
+def _trial_table(keys: pd.DataFrame, lam: np.ndarray, trials: list[dict]) -> xr.Dataset:
+    """λmax per setting (``s0``, ``s1``, ...), the stored λmax and the Theiler window of
+    every trial, on the design's dimensions."""
     table = keys.copy()
-    for k in range(len(setting_list)):
+    for k in range(lam.shape[1]):
         table[f"s{k}"] = lam[:, k]
     table["stored_lambda_max"] = [t["stored_lambda_max"] for t in trials]
     table["theiler_samples"] = [t["theiler"] for t in trials]
     wide = table.set_index(list(_DIMS)).to_xarray()
-    wide = wide.reindex(fatigue=list(LEVELS["fatigue"]), task=list(LEVELS["task"]),
+    return wide.reindex(fatigue=list(LEVELS["fatigue"]), task=list(LEVELS["task"]),
                         pelvis=list(LEVELS["pelvis"]))
-    lam_da = xr.concat([wide[f"s{k}"] for k in range(len(setting_list))], dim="setting")
 
+
+def _anova_per_setting(keys: pd.DataFrame, lam: np.ndarray) -> dict:
+    """The repeated-measures ANOVA of λmax of every setting: effects, df, F, p, the
+    fatigue means (subject means first) and whether the fatigue effect survives."""
     effects, f_vals, p_vals, df_num, df_den, means = None, [], [], None, None, []
-    for k in range(len(setting_list)):
+    for k in range(lam.shape[1]):
         df = keys.assign(lambda_max=lam[:, k])
         tab = rm_anova(df, "lambda_max")
         if effects is None:
@@ -191,8 +203,13 @@ def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, 
     f_vals, p_vals, means = np.array(f_vals), np.array(p_vals), np.array(means)
     i_fat = effects.index("fatigue")
     survives = (p_vals[:, i_fat] < ALPHA) & (means[:, 1] > means[:, 0])
+    return {"effects": effects, "F": f_vals, "p": p_vals, "df_num": df_num, "df_den": df_den,
+            "means": means, "survives": survives}
 
-    synthetic = int(any(t["synthetic"] for t in trials))
+
+def _dataset(wide: xr.Dataset, anova: dict, setting_list) -> xr.Dataset:
+    """The sensitivity Dataset: λmax (setting × design) and the ANOVA of each setting."""
+    lam_da = xr.concat([wide[f"s{k}"] for k in range(len(setting_list))], dim="setting")
     default = setting_list[0]
     ds = xr.Dataset(
         {
@@ -203,15 +220,15 @@ def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, 
                                    "long_name": "λmax stored by the pipeline per trial"}),
             "theiler_samples": (_DIMS, wide["theiler_samples"].transpose(*_DIMS).values,
                                 {"units": "samples"}),
-            "F": (("setting", "effect"), f_vals,
+            "F": (("setting", "effect"), anova["F"],
                   {"long_name": "repeated-measures ANOVA F of λmax"}),
-            "p": (("setting", "effect"), p_vals, {"long_name": "ANOVA p value"}),
-            "df_num": (("effect",), df_num),
-            "df_den": (("effect",), df_den),
-            "mean_lambda_max": (("setting", "fatigue"), means,
+            "p": (("setting", "effect"), anova["p"], {"long_name": "ANOVA p value"}),
+            "df_num": (("effect",), anova["df_num"]),
+            "df_den": (("effect",), anova["df_den"]),
+            "mean_lambda_max": (("setting", "fatigue"), anova["means"],
                                 {"units": "1/s", "long_name": "mean over subjects of the "
                                  "subject means"}),
-            "fatigue_survives": (("setting",), survives.astype(np.int8),
+            "fatigue_survives": (("setting",), anova["survives"].astype(np.int8),
                                  {"long_name": f"fatigue effect p < {ALPHA} with λmax "
                                   "after > before"}),
         },
@@ -223,7 +240,7 @@ def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, 
             "fit_end_s": ("setting", np.array([s.fit_end_s for s in setting_list])),
             "label": ("setting", np.array([s.label for s in setting_list], dtype=object)),
             "is_default": ("setting", np.array([s == default for s in setting_list], np.int8)),
-            "effect": np.array(effects, dtype=object),
+            "effect": np.array(anova["effects"], dtype=object),
             "subject": wide["subject"].values,
             "fatigue": list(LEVELS["fatigue"]),
             "task": list(LEVELS["task"]),
@@ -233,6 +250,13 @@ def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, 
     )
     ds["delay_samples"].attrs["units"] = "samples"
     ds["fit_start_s"].attrs["units"] = ds["fit_end_s"].attrs["units"] = "s"
+    return ds
+
+
+def _describe_dataset(ds: xr.Dataset, trials, default, dt: float, horizon: float) -> None:
+    """The attributes: provenance, SYNTHETIC note, and whether the default setting
+    reproduces the pipeline's λmax of every trial."""
+    synthetic = int(any(t["synthetic"] for t in trials))
     stored = ds["stored_lambda_max"].values
     computed = ds["lambda_max"].sel(setting=0).values
     both = np.isfinite(stored) | np.isfinite(computed)
@@ -250,7 +274,6 @@ def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, 
     })
     if synthetic:
         ds.attrs["note"] = "SYNTHETIC DATA: sensitivity of the trunkdyn.synth cohort"
-    return ds
 
 
 def summarize(ds: xr.Dataset) -> dict:
