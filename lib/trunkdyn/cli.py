@@ -22,12 +22,9 @@ import sys
 from pathlib import Path
 
 from . import __version__
-from .config import DEFAULTS
 from .errors import InputError, TrunkdynError
 
 __all__ = ["main", "build_parser", "COMMANDS"]
-
-_S = DEFAULTS.stability
 
 
 # --------------------------------------------------------------------------- configuration
@@ -86,6 +83,9 @@ def _add_params(p, sections: str) -> None:
 
 def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True) -> None:
     """Series options; what is not given comes from ``--params`` (the stability section)."""
+    from .config import DEFAULTS
+
+    _S = DEFAULTS.stability
     p.add_argument("--dt", type=float, default=None,
                    help=f"sampling interval, s (default {_S.dt_s:.6g} s: Appendix B, 300 samples per 2-s cycle)")
     p.add_argument("--dim", type=int, default=None,
@@ -153,6 +153,9 @@ def _run_trial(args):
 
 
 def _args_delay(p):
+    from .config import DEFAULTS
+
+    _S = DEFAULTS.stability
     p.add_argument("path")
     p.add_argument("--max-lag", type=int, default=None, help="largest lag, samples")
     p.add_argument("--bins", type=int, default=None,
@@ -175,6 +178,9 @@ def _run_delay(args):
 
 
 def _args_dimension(p):
+    from .config import DEFAULTS
+
+    _S = DEFAULTS.stability
     p.add_argument("path")
     _add_series_options(p, lyap=False)
     p.add_argument("--max-dim", type=int, default=None,
@@ -404,6 +410,8 @@ def _run_rest_lengths(args):
 
 
 def _args_muscle_forces(p):
+    from .config import DEFAULTS
+
     p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
     p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
                    help=f"solution scheme (default: params.yaml, {DEFAULTS.muscle_forces.scheme})")
@@ -531,6 +539,15 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    command = next((a for a in argv if not a.startswith("-")), None)
+    if command is not None:
+        from . import warm
+
+        if warm.enabled(command):            # a DVC stage: run on the warm server
+            code = warm.run(argv)
+            if code is not None:
+                return code
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
