@@ -5,9 +5,10 @@ scipy.signal, xarray and the library, and loading the compiled numba kernels fro
 cache (benchmarks/README.md); analysing its two trials takes a fraction of a second. With
 80 such stages a pipeline run pays the start-up 80 times. The warm runner pays it once:
 
-- The first eligible command starts a **server** process (``python -m trunkdyn.warm``)
-  that imports the library, runs one small SYNTHETIC trial to load every kernel, and
-  listens on a UNIX socket private to the user (mode 0700 directory).
+- The first eligible command starts a **server** process (``trunkdyn _warm-server``)
+  that imports the library, runs one small SYNTHETIC trial to load every kernel
+  (:func:`trunkdyn.cli.warm_up`), and listens on a UNIX socket private to the user (mode
+  0700 directory).
 - Each eligible command is then a small **client**: it sends its arguments, working
   directory and environment, and passes its own standard input, output and error (file
   descriptors, over the socket). The server **forks** a child that runs the command
@@ -54,6 +55,9 @@ ENV_WARM = "TRUNKDYN_WARM"
 IDLE_S = 20.0
 #: Seconds a client waits for a server it started to accept connections.
 START_S = 60.0
+
+#: The hidden command of the command line that runs the server.
+SERVER_COMMAND = "_warm-server"
 
 _PACKAGE = Path(__file__).resolve().parent
 _HEADER = struct.Struct("!I")
@@ -109,7 +113,7 @@ def _connect(path: Path) -> socket.socket | None:
 
 
 def _start_server(path: Path) -> socket.socket | None:
-    subprocess.Popen([sys.executable, "-m", "trunkdyn.warm", str(path)],
+    subprocess.Popen([sys.executable, "-m", "trunkdyn.cli", SERVER_COMMAND, str(path)],
                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                      stderr=subprocess.DEVNULL, start_new_session=True, cwd="/",
                      close_fds=True)
@@ -152,24 +156,6 @@ def run(argv: list[str]) -> int | None:
 
 # --------------------------------------------------------------------------- server
 
-def _warm_up() -> None:
-    """Import the library and run one short SYNTHETIC trial: every kernel is loaded."""
-    from .config import DEFAULTS, Synth
-    from .stages import trials
-    from .synth.cohort import write_cohort
-
-    with tempfile.TemporaryDirectory(prefix="trunkdyn-warm-") as tmp:
-        write_cohort(tmp, Synth(duration_s=20.0), subjects=[1],
-                     trials=[("before", "symmetric", "constrained", 1)])
-        short = DEFAULTS.preprocess.updated({"drop_first": 1, "keep": 4, "drop_last": 1,
-                                             "n_samples": 1200})
-        res = trials.analyze_trial(Path(tmp, "S01", "before_symmetric_constrained_r1.exp"),
-                                   short, DEFAULTS.stability.updated({"horizon_s": 2.0}))
-        from .io import write_netcdf
-
-        write_netcdf(res, Path(tmp, "warm.nc"))
-
-
 def _recv_request(conn: socket.socket) -> tuple[dict, list[int]]:
     fds = array.array("i")
     msg, anc, _flags, _addr = conn.recvmsg(_HEADER.size, socket.CMSG_LEN(3 * fds.itemsize))
@@ -186,8 +172,8 @@ def _recv_request(conn: socket.socket) -> tuple[dict, list[int]]:
     return json.loads(body), list(fds)
 
 
-def _child(request: dict, fds: list[int], listener: socket.socket) -> None:
-    """In the forked child: become the command (never returns)."""
+def _child(request: dict, fds: list[int], listener: socket.socket, main) -> None:
+    """In the forked child: become the command ``main(argv)`` (never returns)."""
     code = 70
     try:
         os.setpgid(0, 0)
@@ -205,8 +191,6 @@ def _child(request: dict, fds: list[int], listener: socket.socket) -> None:
         os.environ.clear()
         os.environ.update(request["env"])
         os.environ[ENV_WARM] = "0"                       # never recurse
-        from .cli import main
-
         code = main(request["argv"])
     except SystemExit as exc:                             # argparse usage errors, --help
         code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 2)
@@ -223,13 +207,13 @@ def _child(request: dict, fds: list[int], listener: socket.socket) -> None:
         os._exit(code)
 
 
-def _handle(conn: socket.socket, listener: socket.socket, busy: list) -> None:
+def _handle(conn: socket.socket, listener: socket.socket, busy: list, main) -> None:
     with conn:
         request, fds = _recv_request(conn)
         pid = os.fork()
         if pid == 0:
             conn.close()
-            _child(request, fds, listener)
+            _child(request, fds, listener, main)
         for fd in fds:
             os.close(fd)
         busy.append(pid)
@@ -258,9 +242,10 @@ def _handle(conn: socket.socket, listener: socket.socket, busy: list) -> None:
             busy.remove(pid)
 
 
-def serve(path: Path) -> None:
-    """Warm up, then serve requests on ``path`` until idle for :data:`IDLE_S`."""
-    _warm_up()
+def serve(path: Path, main, warm_up) -> None:
+    """Call ``warm_up()``, then serve requests on ``path`` until idle for :data:`IDLE_S`:
+    each is ``main(argv)`` in a forked child (the command line's entry point)."""
+    warm_up()
     path = Path(path)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
@@ -283,7 +268,8 @@ def serve(path: Path) -> None:
                 continue
             conn.settimeout(None)
             last = time.monotonic()
-            threading.Thread(target=_handle, args=(conn, listener, busy), daemon=True).start()
+            threading.Thread(target=_handle, args=(conn, listener, busy, main),
+                             daemon=True).start()
     finally:
         listener.close()
         try:
@@ -291,7 +277,3 @@ def serve(path: Path) -> None:
                 path.unlink()
         except OSError:
             pass
-
-
-if __name__ == "__main__":  # pragma: no cover - the server's own process
-    serve(Path(sys.argv[1]))
