@@ -20,6 +20,8 @@ NOTEBOOKS = ROOT / "notebooks"
 
 # A script element that loads its code from the network.
 REMOTE_SCRIPT = re.compile(r"<script[^>]*\bsrc\s*=\s*['\"]?(https?:)?//", re.I)
+# The tiny notebook's figure caption.
+CAPTION = "Figure 1.A (compendium; not in the dissertation). Three points, the middle one at $a$."
 
 
 def _write(path: Path, cells, *, parameters: str | None = None) -> Path:
@@ -46,7 +48,7 @@ def _tiny(tmp: Path) -> Path:
             "fig, ax = plt.subplots(figsize=(3, 2))\n"
             "ax.plot([0, 1, 2], [0, a, 0])\n"
             "ax.set_title(label)\n"
-            "show_figure(fig)"),
+            f"show_figure(fig, caption={CAPTION!r})"),
         new_code_cell("import pandas as pd\npd.DataFrame({'a': [a, a + 1]})"),
     ], parameters="a = 1\nlabel = 'default'")
 
@@ -111,6 +113,48 @@ def test_html_is_self_contained(tiny_runs):
     assert "data:image/png;base64," in html
     assert "<title>tiny</title>" in html
     assert "answer 42 injected" in html
+
+
+def test_figure_caption_is_stored_with_the_image_and_rendered_as_figcaption(tiny_runs):
+    """show_figure(fig, caption=...): the caption is in the image output's metadata (kept by
+    strip_volatile), shown once more as a Markdown output for JupyterLab, and rendered as
+    the <figcaption> of a <figure> in the HTML, where the Markdown copy is left out."""
+    from trunkdyn.notebook import METADATA_KEY, caption_markdown, figure_caption
+
+    d = tiny_runs[2][0][0]
+    saved = nbformat.read(d / "tiny.ipynb", as_version=4)
+    outputs = [o for c in saved.cells if c.cell_type == "code" for o in c.outputs]
+    k = next(i for i, o in enumerate(outputs) if "image/png" in o.get("data", {}))
+    image, copy = outputs[k], outputs[k + 1]
+    assert figure_caption(image) == CAPTION
+    assert image.metadata["image/png"]["alt"] == "Figure 1.A (compendium; not in the dissertation)"
+    assert copy.metadata[METADATA_KEY] == {"role": "caption"}
+    assert copy.data["text/markdown"] == caption_markdown(CAPTION)
+    assert caption_markdown(CAPTION).startswith(
+        "**Figure 1.A (compendium; not in the dissertation).** Three points")
+    assert caption_markdown("no label here") == "no label here"
+    html = (d / "tiny.html").read_text(encoding="utf-8")
+    figures = re.findall(r'<figure class="trunkdyn-figure">(.*?)</figure>', html, re.S)
+    assert len(figures) == 1 and html.count("<img") == 1
+    assert '<img alt="Figure 1.A (compendium; not in the dissertation)"' in figures[0]
+    caption = re.search(r"<figcaption>(.*?)</figcaption>", figures[0], re.S).group(1)
+    assert "<strong>Figure 1.A (compendium; not in the dissertation).</strong>" in caption
+    assert "middle one at $a$." in caption
+    prose = re.sub(r"<pre>.*?</pre>", "", html, flags=re.S)      # the source cell aside
+    assert prose.count("Three points, the middle one") == 1        # no second copy
+
+
+def test_show_figure_captions_follow_the_label_scheme():
+    from trunkdyn.notebook import CAPTION_LABEL
+
+    good = ("Figure 2.1. Lorenz attractor.", "Figures 6.12 and 6.13. Loads at S1.",
+            "Figures 6.2, 6.3 and 6.4. Three.",
+            "Figure 3.A (compendium; not in the dissertation). Raw rotations.")
+    bad = ("Figure 2.1 Lorenz", "Fig. 2.1. Lorenz", "Figure 2.1.", "Figure 3.A. Own figure",
+           "Figure 3.a (compendium; not in the dissertation). x", "Lorenz attractor")
+    assert all(CAPTION_LABEL.match(c) for c in good)
+    assert not any(CAPTION_LABEL.match(c) for c in bad)
+    assert CAPTION_LABEL.match(good[1]).group("label") == "Figures 6.12 and 6.13"
 
 
 def test_failing_cell_raises_input_error_and_writes_nothing(tmp_path):

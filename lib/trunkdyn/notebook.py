@@ -24,9 +24,28 @@ Time limits. A kernel that does not start within :data:`START_TIMEOUT_S` or a ce
 runs longer than :data:`CELL_TIMEOUT_S` stops the execution with an error naming the
 notebook, instead of waiting for ever.
 
+Captions. ``show_figure(fig, caption=...)`` stores the caption in the metadata of the
+image output (``metadata["trunkdyn"]["caption"]``) and displays it a second time, as a
+Markdown output marked ``metadata["trunkdyn"]["role"] == "caption"``, so that JupyterLab
+shows it under the figure. The HTML of :func:`to_html` and the book
+(:mod:`trunkdyn.book`) render the image as ``<figure>`` with the caption as its
+``<figcaption>`` and leave the Markdown copy out. A caption begins with its label
+(:data:`CAPTION_LABEL`):
+
+- ``Figure 3.3.`` — the notebook figure reproduces the dissertation's Figure 3.3;
+  ``Figures 6.12 and 6.13.`` — one notebook figure holds two of the dissertation's;
+- ``Figure 3.A (compendium; not in the dissertation).`` — a figure the compendium adds:
+  the chapter (the notebook's number) and a letter, A, B, … in order of appearance in that
+  notebook.
+
 HTML. nbconvert's ``lab`` template, with the blocks that load require.js, MathJax,
 mermaid.js and the widget manager from a CDN left out: the page loads no script from the
-network (equations stay as their LaTeX source). Images are embedded as data URIs.
+network. Images are embedded as data URIs. Equations stay as their LaTeX source here: a
+per-chapter page is one self-contained file (the DVC output of its notebook stage), and
+MathJax needs about 2.5 MB of scripts and fonts beside the page; inlining them into every
+page, or copying them next to it where no stage declares them as an output (so DVC would
+neither cache nor restore them), is not worth it. The book (``trunkdyn book``) carries one
+local copy of MathJax and renders the equations of every chapter.
 """
 
 from __future__ import annotations
@@ -44,7 +63,8 @@ from .errors import InputError
 from .io.atomic import atomic_path
 
 __all__ = ["run_notebook", "strip_volatile", "to_html", "setup_figures", "show_figure",
-           "figure_png", "SVG_HASHSALT", "FIGURE_DPI", "KERNEL_ENV", "CELL_TIMEOUT_S",
+           "figure_png", "caption_markdown", "figure_caption", "CAPTION_LABEL", "METADATA_KEY",
+           "figure_template_blocks", "SVG_HASHSALT", "FIGURE_DPI", "KERNEL_ENV", "CELL_TIMEOUT_S",
            "START_TIMEOUT_S"]
 
 #: Salt of the ids matplotlib writes into SVG files (random per process otherwise).
@@ -73,14 +93,57 @@ _KERNEL_CELL_FILE = re.compile(r"(?:[A-Za-z]:)?[^\s\"']*ipykernel_\d+[/\\]\d+\.p
 #: Output mimetype of an ipywidgets view (its model id is random per run).
 _WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 
-# The lab template without the blocks that pull scripts from a CDN.
+#: Key of the compendium's entries in the metadata of an output.
+METADATA_KEY = "trunkdyn"
+
+#: The label a figure caption begins with (see the module docstring): the dissertation's
+#: number(s), or the chapter and a letter for a figure of the compendium's own; then a full
+#: stop and the caption's text.
+CAPTION_LABEL = re.compile(
+    r"(?P<label>Figure \d+\.\d+"
+    r"|Figures \d+\.\d+(?:, \d+\.\d+)* and \d+\.\d+"
+    r"|Figure \d+\.[A-Z] \(compendium; not in the dissertation\))\.(?=\s+\S)")
+
+def figure_template_blocks(image_class: str) -> str:
+    """Jinja blocks shared by the HTML of :func:`to_html` and the book.
+
+    An image output with a caption (:func:`show_figure`) becomes ``<figure>`` with the
+    image (alt text: the caption's label) and a ``<figcaption>``; the Markdown copy of the
+    caption (for JupyterLab) is left out. For a template that extends nbconvert's ``lab`` or
+    ``basic`` template; ``image_class`` is the class of the image's ``<div>`` there. The
+    exporter needs the filter ``trunkdyn_caption`` (:func:`caption_markdown`).
+    """
+    key = METADATA_KEY
+    return """
+{% block output %}
+{%- if output.get('metadata', {}).get('""" + key + """', {}).get('role') != 'caption' -%}
+{{ super() }}
+{%- endif -%}
+{% endblock output %}
+{% block data_png %}
+{%- set fig_caption = output.get('metadata', {}).get('""" + key + """', {}).get('caption') -%}
+{%- if fig_caption -%}
+<figure class="trunkdyn-figure">
+""" + f'<div class="{image_class} {{{{ extra_class }}}}">' + """
+<img src="data:image/png;base64,{{ output.data['image/png'] | escape_html }}" alt="{{ (output | get_metadata('alt', 'image/png') or '') | escape_html }}">
+</div>
+<figcaption>{{ fig_caption | trunkdyn_caption | markdown2html }}</figcaption>
+</figure>
+{%- else -%}
+{{ super() }}
+{%- endif -%}
+{% endblock data_png %}
+"""
+
+
+# The lab template without the blocks that pull scripts from a CDN, with figure captions.
 _OFFLINE_TEMPLATE_NAME = "trunkdyn_offline.html.j2"
 _OFFLINE_TEMPLATE = """{%- extends 'index.html.j2' -%}
 {%- block html_head_js -%}{%- endblock html_head_js -%}
 {%- block html_head_js_mathjax -%}{%- endblock html_head_js_mathjax -%}
 {%- block html_head_js_mermaidjs -%}{%- endblock html_head_js_mermaidjs -%}
 {%- block jupyter_widgets -%}{%- endblock jupyter_widgets -%}
-"""
+""" + figure_template_blocks("jp-RenderedImage jp-OutputArea-output")
 
 
 # --------------------------------------------------------------------------- figures
@@ -108,16 +171,67 @@ def figure_png(fig, *, dpi: int | None = None) -> bytes:
     return buf.getvalue()
 
 
-def show_figure(fig, *, dpi: int | None = None, close: bool = True) -> None:
-    """Display ``fig`` as a deterministic PNG output (and close it)."""
-    from IPython.display import Image, display
+def caption_markdown(caption: str) -> str:
+    """``caption`` as Markdown with its label in bold (``**Figure 2.1.** Lorenz …``)."""
+    m = CAPTION_LABEL.match(caption)
+    if not m:
+        return caption
+    return f"**{m.group(0)}**{caption[m.end():]}"
 
+
+def figure_caption(output) -> str | None:
+    """The caption stored with an image output by :func:`show_figure` (None: none)."""
+    return (output.get("metadata") or {}).get(METADATA_KEY, {}).get("caption")
+
+
+def show_figure(fig, caption: str | None = None, *, dpi: int | None = None,
+                close: bool = True) -> None:
+    """Display ``fig`` as a deterministic PNG output (and close it), with its caption.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    caption : str, optional
+        Markdown (``$...$`` for math), beginning with its label (:data:`CAPTION_LABEL`):
+        ``"Figure 2.1. Lorenz attractor …"`` for a figure of the dissertation, ``"Figure
+        3.A (compendium; not in the dissertation). …"`` for one of the compendium's own.
+        Stored in the image output's metadata and shown under it (a Markdown output for
+        JupyterLab; ``<figcaption>`` in the HTML and the book). Every figure of the
+        chapter notebooks has one (tests/test_book.py checks their sources).
+    dpi : int, optional
+        Resolution of the PNG (default: the figure's).
+    close : bool
+        Close the figure after rendering it (default True: notebooks draw many).
+
+    Raises
+    ------
+    ValueError
+        A caption that does not begin with a label of the scheme (checked here so that a
+        notebook cannot number a figure another way).
+    """
+    from IPython.display import Image, Markdown, display
+
+    if caption is not None:
+        caption = str(caption).strip()
+        if not CAPTION_LABEL.match(caption):
+            raise ValueError(
+                f"figure caption {caption[:60]!r} does not begin with a label such as "
+                "'Figure 3.3. ', 'Figures 6.12 and 6.13. ' or 'Figure 3.A (compendium; not in "
+                "the dissertation). '")
     data = figure_png(fig, dpi=dpi)
     if close:
         import matplotlib.pyplot as plt
 
         plt.close(fig)
-    display(Image(data=data, format="png"))
+    if caption is None:
+        display(Image(data=data, format="png"))
+        return
+    # alt: the label only (the <figcaption> next to the image holds the text).
+    label = CAPTION_LABEL.match(caption).group("label")
+    display(Image(data=data, format="png"),
+            metadata={METADATA_KEY: {"caption": caption}, "image/png": {"alt": label}})
+    display(Markdown(caption_markdown(caption)), metadata={METADATA_KEY: {"role": "caption"}})
 
 
 
@@ -209,7 +323,12 @@ def strip_volatile(nb, *, input_path: str | None = None, output_path: str | None
 
 
 def to_html(nb, *, title: str) -> str:
-    """Self-contained HTML of a notebook: lab template, embedded images, no CDN scripts."""
+    """Self-contained HTML of a notebook: lab template, embedded images, no CDN scripts.
+
+    Figures with a caption (:func:`show_figure`) are ``<figure>`` elements with a
+    ``<figcaption>``. Equations stay LaTeX source (see the module docstring: MathJax is in
+    the book, not in the per-chapter pages).
+    """
     from jinja2 import DictLoader
     from nbconvert import HTMLExporter
 
@@ -217,6 +336,7 @@ def to_html(nb, *, title: str) -> str:
                             extra_loaders=[DictLoader({_OFFLINE_TEMPLATE_NAME: _OFFLINE_TEMPLATE})])
     exporter.template_file = _OFFLINE_TEMPLATE_NAME
     exporter.embed_images = True
+    exporter.register_filter("trunkdyn_caption", caption_markdown)
     body, _ = exporter.from_notebook_node(nb, resources={"metadata": {"name": title}})
     return body
 
