@@ -13,14 +13,35 @@
   comment lines at the top of the file), the package geometry (``myo-sim``'s MyoTorso, with
   the installed version) and the SYNTHETIC data (``data/synthetic``,
   ``data/synthetic_cycles``), each with a SHA-256 digest of its content;
-- ``book.css``: the one stylesheet of every page (local).
+- ``book.css``: the one stylesheet of every page (local);
+- ``mathjax/``: the part of MathJax 2.7 the pages with equations load (see below).
 
 Offline. Cells are rendered with nbconvert's ``basic`` template (the notebook body only,
 no ``<head>``) inside the book's own page shell: no page loads a script, stylesheet or
 image from the network (:func:`check_offline` refuses to write one that would). Figures are
-the notebooks' PNG outputs, embedded as data URIs. No MathJax is installed in the
-project's environment (JupyterLab bundles its MathJax inside its application code, not as
-a script a page can load), so equations stay as their LaTeX source.
+the notebooks' PNG outputs, embedded as data URIs.
+
+Equations. A page whose text holds ``$...$``, ``$$...$$``, ``\\(...\\)``, ``\\[...\\]`` or
+``\\begin{`` outside code (a chapter, or the contents with a section heading that has
+math) loads ``mathjax/MathJax.js`` by a relative ``<script src>``; the
+other pages load no script. The files are copied from the MathJax 2.7 that the
+``jupyter-server-mathjax`` package ships (in the environment's lock), only those listed
+in :data:`MATHJAX_FILES` (about 2.2 MB of the package's 10.5 MB), plus the book's own
+configuration ``mathjax/config/trunkdyn.js`` (:data:`MATHJAX_CONFIG`): TeX input with
+``$...$`` inline and ``$$...$$`` display delimiters, HTML-CSS output with the package's
+STIX-Web web fonts (read from ``file://`` like any other file of the book; the package has
+no SVG or CommonHTML output), no context menu, zoom or processing messages, and TeX
+errors shown as errors (not hidden by ``noErrors``/``noUndefined``) so a broken equation is
+visible. The per-chapter pages of :func:`trunkdyn.notebook.to_html` keep the LaTeX source
+(see that module).
+
+Figures have captions (:func:`trunkdyn.notebook.show_figure`): ``<figure>`` with a
+``<figcaption>`` that begins with the dissertation's figure number, or with the chapter and
+a letter and "(compendium; not in the dissertation)" for a figure of the compendium's own.
+
+Code. A code cell of more than :data:`CODE_SHOWN_LINES` lines is collapsed: its source is
+inside ``<details>`` whose ``<summary>`` ("Code, N lines") shows it on a click (no script);
+the outputs stay visible, so the reader reads the results first.
 
 Atomic and deterministic. The book is built in a temporary directory beside ``out`` and
 renamed over it: an interrupted build leaves the previous book (or none), never a partial
@@ -44,8 +65,9 @@ from pathlib import Path
 
 from .errors import InputError
 
-__all__ = ["Chapter", "InputSource", "INPUTS", "CHAPTER_PATTERN", "find_chapters",
-           "build_book", "check_offline", "provenance_entries"]
+__all__ = ["Chapter", "InputSource", "INPUTS", "CHAPTER_PATTERN", "CODE_SHOWN_LINES",
+           "MATHJAX_DIR", "MATHJAX_FILES", "MATHJAX_CONFIG", "MATHJAX_SCRIPT", "find_chapters",
+           "build_book", "check_offline", "has_math", "provenance_entries"]
 
 #: File names of chapter notebooks: two-digit chapter number, underscore, name.
 CHAPTER_PATTERN = re.compile(r"^(\d\d)_[A-Za-z0-9][A-Za-z0-9_.-]*\.ipynb$")
@@ -56,6 +78,66 @@ PROVENANCE_PAGE = "provenance.html"
 STYLESHEET = "book.css"
 
 BOOK_TITLE = "trunkdyn — the dissertation as an executed book"
+
+#: Longest code cell shown open, in lines; longer ones are collapsed (trunkdyn choice: up
+#: to three lines is a call or two, which the reader takes in at a glance; the setup and
+#: plotting cells are longer, and the results come first).
+CODE_SHOWN_LINES = 3
+
+#: Directory of the book that holds the local MathJax.
+MATHJAX_DIR = "mathjax"
+#: Distribution that ships MathJax 2.7 (jupyter-server-mathjax) and its directory of files.
+MATHJAX_DISTRIBUTION = "jupyter-server-mathjax"
+MATHJAX_PACKAGE_DIR = "jupyter_server_mathjax/static"
+#: The files of that directory the book copies (a trailing ``/``: every file below it):
+#:
+#: - ``MathJax.js``, the loader, and ``LICENSE`` (Apache 2.0, to be kept with the copy);
+#: - ``config/TeX-AMS-MML_HTMLorMML-full.js``: the combined configuration holding the TeX
+#:   input, the HTML-CSS output and the extensions (the package ships no separate HTML-CSS,
+#:   SVG or CommonHTML output, so this file is the only complete renderer);
+#: - ``extensions/TeX/``: TeX macros loaded at first use (``\boldsymbol``, ``\color``, …);
+#: - ``jax/element/mml/optable/``: operator dictionary parts loaded at first use;
+#: - ``jax/output/HTML-CSS/``: the STIX-Web font metrics and output parts loaded at first use;
+#: - ``fonts/HTML-CSS/STIX-Web/woff/``: the STIX-Web web fonts.
+#:
+#: Left out: the SVG fonts (no SVG output to use them), the 48 localisations (English is
+#: built in), ``config/Safe.js``.
+MATHJAX_FILES = ("LICENSE", "MathJax.js", "config/TeX-AMS-MML_HTMLorMML-full.js",
+                 "extensions/TeX/", "jax/element/mml/optable/", "jax/output/HTML-CSS/",
+                 "fonts/HTML-CSS/STIX-Web/woff/")
+#: The book's MathJax configuration, ``mathjax/config/trunkdyn.js`` (loaded after the
+#: combined configuration, so its settings win).
+MATHJAX_CONFIG = """\
+/* trunkdyn book: MathJax 2.7 configuration (local files only, no network). */
+MathJax.Hub.Config({
+  /* only the TeX finder; the combined file's menu, zoom and accessibility menu are off */
+  extensions: ["tex2jax.js"],
+  jax: ["input/TeX", "output/HTML-CSS"],
+  tex2jax: {
+    inlineMath: [["$", "$"], ["\\\\(", "\\\\)"]],
+    displayMath: [["$$", "$$"], ["\\\\[", "\\\\]"]],
+    processEscapes: true,
+    processEnvironments: true
+  },
+  TeX: {
+    extensions: ["AMSmath.js", "AMSsymbols.js"],
+    /* a TeX error or an undefined macro is shown as an error, not hidden */
+    noErrors: {disabled: true},
+    noUndefined: {disabled: true}
+  },
+  /* always the package's STIX-Web web fonts: the same rendering on every machine */
+  "HTML-CSS": {availableFonts: [], preferredFont: null, webFont: "STIX-Web", imageFont: null},
+  "fast-preview": {disabled: true},
+  showMathMenu: false,
+  showMathMenuMSIE: false,
+  menuSettings: {zoom: "None", CHTMLpreview: false},
+  messageStyle: "none",
+  showProcessingMessages: false
+});
+MathJax.Ajax.loadComplete("[MathJax]/config/trunkdyn.js");
+"""
+#: The ``src`` of the script element of a page with equations (relative to the book).
+MATHJAX_SCRIPT = f"{MATHJAX_DIR}/MathJax.js?config=TeX-AMS-MML_HTMLorMML-full,trunkdyn"
 
 
 @dataclass(frozen=True)
@@ -216,14 +298,57 @@ class _Headings(HTMLParser):
             self._text.append(data)
 
 
+_TEMPLATE_NAME = "trunkdyn_book.html.j2"
+
+
+def _template() -> str:
+    """The ``basic`` template with figure captions and long code cells collapsed."""
+    from .notebook import figure_template_blocks
+
+    return ("{%- extends 'index.html.j2' -%}\n"
+            + figure_template_blocks("output_png output_subarea")
+            + """
+{% block input_group -%}
+{%- set n_lines = cell.source.rstrip().splitlines() | length -%}
+{%- if n_lines > """ + str(CODE_SHOWN_LINES) + """ -%}
+<details class="code"><summary>Code, {{ n_lines }} lines</summary>
+{{ super() }}
+</details>
+{%- else -%}
+{{ super() }}
+{%- endif -%}
+{% endblock input_group %}
+""")
+
+
 def _exporter():
+    from jinja2 import DictLoader
     from nbconvert import HTMLExporter
 
-    exporter = HTMLExporter(template_name="basic")
+    from .notebook import caption_markdown
+
+    exporter = HTMLExporter(template_name="basic",
+                            extra_loaders=[DictLoader({_TEMPLATE_NAME: _template()})])
+    exporter.template_file = _TEMPLATE_NAME
     exporter.exclude_input_prompt = True
     exporter.exclude_output_prompt = True
     exporter.embed_images = True
+    exporter.register_filter("trunkdyn_caption", caption_markdown)
     return exporter
+
+
+# Elements whose text MathJax does not typeset (tex2jax's skipTags).
+_NOT_TYPESET = re.compile(r"<(pre|code|script|style|textarea)\b[^>]*>.*?</\1\s*>", re.S | re.I)
+# What tex2jax would take for math with the book's delimiters (and environments).
+_MATH = re.compile(r"\$\$.+?\$\$|\$[^$]+\$|\\\(.+?\\\)|\\\[.+?\\\]|\\begin\{", re.S)
+
+
+def has_math(body: str) -> bool:
+    """Whether rendered HTML holds something MathJax would typeset (outside code).
+
+    A false positive (a pair of dollar signs in prose) only costs the page a script load.
+    """
+    return bool(_MATH.search(_NOT_TYPESET.sub(" ", body)))
 
 
 _HREF = re.compile(r'(\shref=")([^"#]*)(#[^"]*)?(")')
@@ -457,6 +582,13 @@ td.num { text-align: right; font-variant-numeric: tabular-nums; }
 .digest { font-family: "DejaVu Sans Mono", monospace; font-size: .72rem; color: var(--muted);
           word-break: break-all; }
 details summary { color: var(--muted); font-size: .85rem; cursor: pointer; }
+details.code { margin: .15rem 0; }
+details.code > summary { font-family: "DejaVu Sans Mono", Menlo, Consolas, monospace;
+                         font-size: .8rem; padding: .15rem .4rem; }
+details.code[open] > summary { margin-bottom: .25rem; }
+figure.trunkdyn-figure { margin: .6rem 0 1.1rem; }
+figure.trunkdyn-figure figcaption { font-size: .9rem; max-width: 52rem; margin-top: .2rem; }
+figure.trunkdyn-figure figcaption p { margin: .2rem 0; }
 table.provenance { table-layout: fixed; width: 100%; }
 table.provenance td { font-size: .85rem; overflow-wrap: anywhere; }
 dl.facts { display: grid; grid-template-columns: max-content 1fr; gap: .2rem 1rem; }
@@ -487,13 +619,16 @@ def _nav(order: list[tuple[str, str]], current: str | None, *, bottom: bool = Fa
 
 
 def _page(title: str, body: str, order, current) -> str:
+    """A page of the book; it loads MathJax if ``body`` has equations (:func:`has_math`)."""
     from . import __version__
 
+    script = (f"<script async src=\"{_e(MATHJAX_SCRIPT)}\"></script>\n" if has_math(body)
+              else "")
     return (
         "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
         "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
         f"<title>{_e(title)}</title>\n"
-        f"<link rel=\"stylesheet\" href=\"{STYLESHEET}\">\n</head>\n<body>\n"
+        f"<link rel=\"stylesheet\" href=\"{STYLESHEET}\">\n{script}</head>\n<body>\n"
         f"{_nav(order, current)}\n<main>\n{body}\n</main>\n"
         f"{_nav(order, current, bottom=True)}\n"
         f"<footer>Built by <code>trunkdyn book</code> (trunkdyn {_e(__version__)}) from the "
@@ -518,8 +653,12 @@ def _index_body(chapters: list[Chapter]) -> str:
             "and tables. The dissertation's recordings are not public: results computed from "
             'the <span class="synthetic">SYNTHETIC</span> cohort or cycles say so where they '
             "appear, and the provenance page lists every input.</p>\n"
-            '<p class="note">Equations are shown as their LaTeX source (the book loads no '
-            "script from the network).</p>\n"
+            '<p class="note">Figure captions begin with the dissertation\'s figure number '
+            "(Figure 3.3); a figure the compendium adds is numbered by chapter with a letter "
+            "and says so (Figure 3.A (compendium; not in the dissertation)). Code cells longer "
+            f"than {CODE_SHOWN_LINES} lines are folded: click “Code” to read them. Equations "
+            "are typeset by a copy of MathJax inside the book (<code>mathjax/</code>); no "
+            "page loads anything from the network.</p>\n"
             '<h2 id="contents">Contents</h2>\n<ol class="toc">\n' + "\n".join(items) + "\n</ol>")
 
 
@@ -637,6 +776,37 @@ def _pages(chapters: list[Chapter], entries: list[dict], css: str) -> dict[str, 
     return files
 
 
+def _mathjax_sources() -> tuple[list[tuple[str, Path]], str]:
+    """The files of :data:`MATHJAX_FILES` (name in the book, path) and MathJax's version.
+
+    Raises
+    ------
+    InputError
+        jupyter-server-mathjax is not installed, or lacks one of the files.
+    """
+    try:
+        dist = importlib.metadata.distribution(MATHJAX_DISTRIBUTION)
+    except importlib.metadata.PackageNotFoundError:
+        raise InputError(f"{MATHJAX_DISTRIBUTION} is not installed; it provides the book's "
+                         "local MathJax (install the environment: bash tools/setup.sh)",
+                         source=MATHJAX_DISTRIBUTION) from None
+    root = Path(dist.locate_file(MATHJAX_PACKAGE_DIR))
+    found = []
+    for entry in MATHJAX_FILES:
+        path = root / entry
+        if entry.endswith("/"):
+            files = sorted(p for p in path.rglob("*") if p.is_file()) if path.is_dir() else []
+        else:
+            files = [path] if path.is_file() else []
+        if not files:
+            raise InputError(f"has no {entry} (MathJax of {MATHJAX_DISTRIBUTION} "
+                             f"{dist.version})", source=str(root))
+        found += [(f"{MATHJAX_DIR}/{f.relative_to(root).as_posix()}", f) for f in files]
+    m = re.search(r'MathJax\.version\s*=\s*"([^"]+)"', (root / "MathJax.js").read_text(
+        encoding="utf-8", errors="replace"))
+    return found, (m.group(1) if m else f"? ({MATHJAX_DISTRIBUTION} {dist.version})")
+
+
 # --------------------------------------------------------------------------- build
 
 def _modes() -> tuple[int, int]:
@@ -677,15 +847,18 @@ def build_book(notebooks_dir="results/notebooks", out="results/book", data_dir="
     Returns
     -------
     dict
-        ``book`` (the directory), ``pages`` (file names), ``chapters`` (number, title, page,
-        notebook of each) and ``mathjax`` (False: equations stay LaTeX).
+        ``book`` (the directory), ``pages`` (names of the pages and the stylesheet),
+        ``chapters`` (number, title, page, notebook of each) and ``mathjax``: None if no
+        page has equations, else its ``version``, ``directory`` (in the book), number of
+        ``files`` (the configuration included) and the ``pages`` that load it.
 
     Raises
     ------
     InputError
         Missing notebook directory, no chapter notebook, an unreadable or unexecuted
-        notebook, no published tables, a page that would load a network resource, or
-        ``out`` being a file. Nothing is written then; an existing book is left as it was.
+        notebook, no published tables, a page that would load a network resource, MathJax
+        missing (jupyter-server-mathjax) while a page has equations, or ``out`` being a
+        file. Nothing is written then; an existing book is left as it was.
     """
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -694,6 +867,12 @@ def build_book(notebooks_dir="results/notebooks", out="results/book", data_dir="
     chapters, css = _render_chapters(paths)
     entries = provenance_entries(data_dir)
     files = _pages(chapters, entries, css)
+    script = f'<script async src="{_e(MATHJAX_SCRIPT)}">'
+    math_pages = sorted(name for name, text in files.items() if script in text)
+    # MathJax only if a page has equations (2.2 MB a book without them does not need).
+    mathjax, version = _mathjax_sources() if math_pages else ([], None)
+    if mathjax:
+        files[f"{MATHJAX_DIR}/config/trunkdyn.js"] = MATHJAX_CONFIG
 
     file_mode, dir_mode = _modes()
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -701,16 +880,25 @@ def build_book(notebooks_dir="results/notebooks", out="results/book", data_dir="
     try:
         for name, text in sorted(files.items()):
             p = tmp / name
+            p.parent.mkdir(parents=True, exist_ok=True)
             with open(p, "w", encoding="utf-8", newline="\n") as f:
                 f.write(text)
             p.chmod(file_mode)
-        tmp.chmod(dir_mode)
+        for name, src in mathjax:
+            p = tmp / name
+            p.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, p)
+            p.chmod(file_mode)
+        for d in sorted({p for p in tmp.rglob("*") if p.is_dir()} | {tmp}):
+            d.chmod(dir_mode)
         _replace_dir(tmp, out)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             shutil.rmtree(tmp)
         raise
-    return {"book": str(out), "pages": sorted(files),
+    return {"book": str(out), "pages": sorted(n for n in files if "/" not in n),
             "chapters": [{"number": ch.number, "title": ch.title, "page": ch.page,
                           "notebook": str(ch.notebook)} for ch in chapters],
-            "mathjax": False}
+            "mathjax": ({"version": version, "directory": MATHJAX_DIR,
+                         "files": len(mathjax) + 1, "pages": math_pages}
+                        if mathjax else None)}

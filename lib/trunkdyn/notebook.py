@@ -42,7 +42,7 @@ HTML. nbconvert's ``lab`` template, with the blocks that load require.js, MathJa
 mermaid.js and the widget manager from a CDN left out: the page loads no script from the
 network. Images are embedded as data URIs. Equations stay as their LaTeX source here: a
 per-chapter page is one self-contained file (the DVC output of its notebook stage), and
-MathJax needs about 2.5 MB of scripts and fonts beside the page; inlining them into every
+MathJax needs about 2.2 MB of scripts and fonts beside the page; inlining them into every
 page, or copying them next to it where no stage declares them as an output (so DVC would
 neither cache nor restore them), is not worth it. The book (``trunkdyn book``) carries one
 local copy of MathJax and renders the equations of every chapter.
