@@ -271,3 +271,37 @@ def test_pickle_detector(tmp_path):
     (tmp_path / "e.pkl").write_text("")
     assert [_is_pickle(tmp_path / n) for n in ("a.bin", "b.dat", "c.nc", "d.json", "e.pkl")] \
         == [True, True, False, False, True]
+
+
+def test_results_readme_is_tracked_and_names_every_stage_output():
+    """results/ is git-ignored except results/README.md, which names every output path of
+    dvc.yaml under results/ and the stage that writes it; no stage has results/ itself as
+    an output (a tracked file inside a DVC output directory would clash with it)."""
+    text = (ROOT / "results" / "README.md").read_text(encoding="utf-8")
+    stages = {n: s.get("do", s) for n, s in
+              yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"].items()}
+    outs = {n: [o.rstrip("/") for o in s.get("outs", [])] for n, s in stages.items()}
+    assert all(o != "results" for os_ in outs.values() for o in os_)
+    writers = {n: os_ for n, os_ in outs.items() if any(o.startswith("results/") for o in os_)}
+    assert len(writers) >= 10
+    notebooks = sorted(n for n in writers if re.fullmatch(r"notebook_\d\d", n))
+    for name, paths in writers.items():
+        if name in notebooks:
+            assert f"`{notebooks[0]}` … `{notebooks[-1]}`" in text, name
+        else:
+            assert f"`{name}`" in text, name
+        for path in paths:
+            assert f"`{path.split('/')[1].split('$')[0]}" in text, path     # trials, stats, …
+    assert "SYNTHETIC" in text
+    git = shutil.which("git")
+    if git is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git checkout")
+
+    def ignored(path):
+        return subprocess.run([git, "check-ignore", "-q", path], cwd=ROOT).returncode == 0
+
+    assert not ignored("results/README.md")
+    assert ignored("results/stability.nc") and ignored("results/book/index.html")
+    tracked = subprocess.run([git, "ls-files", "results"], cwd=ROOT, capture_output=True,
+                             text=True, check=True).stdout.split()
+    assert tracked == ["results/README.md"]
