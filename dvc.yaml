@@ -293,7 +293,7 @@ stages:
     cmd: trunkdyn book --notebooks results/notebooks --out results/book --data data
     deps:
       - results/notebooks
-      - lib/trunkdyn/book.py
+      - lib/trunkdyn/book
       - data/published
       - data/synthetic
       - data/synthetic_cycles

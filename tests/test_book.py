@@ -264,7 +264,7 @@ def test_only_pages_with_equations_load_the_local_mathjax(tiny):
 
 
 def test_missing_mathjax_is_an_input_error_and_writes_nothing(tiny, tmp_path, monkeypatch):
-    monkeypatch.setattr(bk, "MATHJAX_DISTRIBUTION", "no-such-mathjax-distribution")
+    monkeypatch.setattr(bk.mathjax, "MATHJAX_DISTRIBUTION", "no-such-mathjax-distribution")
     with pytest.raises(InputError, match="no-such-mathjax-distribution is not installed"):
         bk.build_book(tiny["notebooks"], tmp_path / "book", data_dir=tiny["data"])
     assert list(tmp_path.iterdir()) == []
