@@ -86,17 +86,17 @@ stages:
       - results/sensitivity.json
 
   notebook_01:
-    # Chapter 1: significance and the study map, parsed from this file. DVC refuses dvc.yaml
-    # as a dependency; a new stage needs its chapter in lib/trunkdyn/report.py (enforced by
-    # tests/test_report.py), which reruns this stage. After other edits of the pipeline:
-    # `dvc repro -f notebook_01`.
+    # Chapter 1: significance and the study map, parsed from this file. DVC refuses
+    # dvc.yaml as a dependency; a new stage needs its chapter in
+    # lib/trunkdyn/report/studymap.py (enforced by tests/test_report.py), which reruns this
+    # stage. After other edits of the pipeline: `dvc repro -f notebook_01`.
     cmd: >-
       trunkdyn notebook notebooks/01_significance_and_map.ipynb
       --out results/notebooks/01_significance_and_map.ipynb
       --html results/html/01_significance_and_map.html
     deps:
       - notebooks/01_significance_and_map.ipynb
-      - lib/trunkdyn/report.py
+      - lib/trunkdyn/report
       - lib/trunkdyn/notebook.py
     params:
       - cohort
@@ -268,7 +268,7 @@ stages:
       --html results/html/07_conclusions.html
     deps:
       - notebooks/07_conclusions.ipynb
-      - lib/trunkdyn/report.py
+      - lib/trunkdyn/report
       - lib/trunkdyn/notebook.py
       - lib/trunkdyn/stats.py
       - results/stats/published.json

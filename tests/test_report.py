@@ -133,7 +133,7 @@ def _resolve(value, params):
 def test_every_stage_has_a_chapter():
     stages = yaml.safe_load(DVC_YAML.read_text())["stages"]
     missing = sorted(set(stages) - set(report.STAGE_CHAPTERS))
-    assert not missing, f"stages without a chapter in trunkdyn.report.STAGE_CHAPTERS: {missing}"
+    assert not missing, f"stages without a chapter in report.studymap.STAGE_CHAPTERS: {missing}"
     smap = report.study_map(DVC_YAML, PARAMS)
     assert list(smap["stage"]).count("synth") == 1
     assert set(smap["stage"]) == set(stages)

@@ -1,0 +1,216 @@
+"""The study map of Chapter 1: the pipeline's stages, their chapters and the notebooks showing them.
+
+The stages and the graph between them are parsed from ``dvc.yaml`` (:mod:`.pipeline`); declared
+here are only the dissertation's chapter titles (:data:`CHAPTER_TITLES`), the chapter of
+each stage family (:data:`STAGE_CHAPTERS`) and the stages that write SYNTHETIC data
+(:data:`SYNTHETIC_STAGES`). :func:`study_map` is the table, :func:`chapter_overview` its
+summary per chapter and :func:`plot_study_map` the layered drawing.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from ..errors import InputError
+from .pipeline import read_stages, stage_edges
+
+__all__ = ["CHAPTER_TITLES", "STAGE_CHAPTERS", "SYNTHETIC_STAGES", "study_map",
+           "chapter_overview", "plot_study_map"]
+
+#: Chapter titles of the dissertation (its table of contents).
+CHAPTER_TITLES = {
+    1: "Significance",
+    2: "Muscle fatigue and spinal stability",
+    3: "Fatigue influences the dynamic stability of the torso",
+    4: "Biomechanical modeling",
+    5: "Methods of the simulation study",
+    6: "Dynamic muscle forces during flexion and extension",
+    7: "Conclusions and future work",
+}
+
+#: The chapter each DVC stage (or stage family of a ``foreach``/``matrix``) belongs to. A
+#: stage missing here is shown without a chapter (and fails tests/test_report.py).
+STAGE_CHAPTERS = {
+    "synth": 3,             # the SYNTHETIC cohort in Chapter 3's design
+    "trials": 3,            # λmax per trial (Ch. 3 "Analysis")
+    "aggregate": 3,
+    "stats_synthetic": 3,   # Table 3.2's ANOVA of the SYNTHETIC cohort
+    "stats_published": 3,   # Table 3.2 from Appendix C
+    "sensitivity": 3,       # λmax vs. n, Td and fit window (Ch. 3 Discussion, future work)
+    "model_cycles": 6,      # SYNTHETIC cycles matched to Tables 6.2-6.3
+    "rest_lengths": 5,      # disc rest lengths (Ch. 5, Appendix C)
+    "muscle_forces": 6,
+    "tables_6": 6,          # Tables 6.4-6.5
+    "notebook_01": 1,
+    "notebook_02": 2,
+    "notebook_03": 3,
+    "notebook_04": 4,
+    "notebook_05": 5,
+    "notebook_06": 6,
+    "notebook_07": 7,
+    "book": 1,              # the HTML book of every chapter: the compendium's front matter
+}
+
+#: The stages that write SYNTHETIC data (their dependants are marked in the study map).
+SYNTHETIC_STAGES = ("synth", "model_cycles")
+
+
+def _shown_in(stages, edges) -> dict[str, tuple[str, ...]]:
+    """The nearest notebook stages downstream of each stage (a notebook stage: itself)."""
+    by_name = {s.name: s for s in stages}
+    after = {s.name: [] for s in stages}
+    for a, b in edges:
+        after[a].append(b)
+    shown = {}
+    for s in stages:
+        if s.notebook:
+            shown[s.name] = (s.notebook,)
+            continue
+        frontier, seen, found = [s.name], {s.name}, []
+        while frontier and not found:
+            nxt = []
+            for n in frontier:
+                for m in after[n]:
+                    if m not in seen:
+                        seen.add(m)
+                        (found if by_name[m].notebook else nxt).append(m)
+            frontier = nxt
+        shown[s.name] = tuple(sorted(by_name[m].notebook for m in found))
+    return shown
+
+
+def _downstream_of(sources, stages, edges) -> set[str]:
+    """The stages in ``sources`` and every stage that depends on them, directly or not."""
+    reached = {s.name for s in stages if s.name in sources}
+    changed = True
+    while changed:
+        changed = False
+        for a, b in edges:
+            if a in reached and b not in reached:
+                reached.add(b)
+                changed = True
+    return reached
+
+
+def study_map(dvc_yaml="dvc.yaml", params_yaml="params.yaml",
+              chapters=STAGE_CHAPTERS) -> pd.DataFrame:
+    """The study map: for each stage family of ``dvc_yaml``, its chapter and what it does.
+
+    Parameters
+    ----------
+    dvc_yaml, params_yaml : path-like
+        The pipeline and the parameters its ``foreach``/``matrix`` values come from.
+    chapters : mapping
+        Stage name → chapter (default :data:`STAGE_CHAPTERS`).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per stage family, ordered by chapter (stages without a chapter last) and
+        then as in ``dvc_yaml``: ``chapter`` (Int64, <NA> if unassigned), ``stage``,
+        ``stages`` (how many DVC stages the family expands to), ``command``, ``reads``
+        (deps under ``data/`` or ``results/``), ``produces`` (outs), ``shown in`` (the
+        nearest notebooks downstream; a notebook stage shows itself), ``SYNTHETIC``
+        ("yes" when the stage writes SYNTHETIC data or depends on a stage that does,
+        :data:`SYNTHETIC_STAGES`).
+    """
+    stages = read_stages(dvc_yaml, params_yaml)
+    edges = stage_edges(stages)
+    shown = _shown_in(stages, edges)
+    synthetic = _downstream_of(SYNTHETIC_STAGES, stages, edges)
+    rows = []
+    for order, s in enumerate(stages):
+        rows.append({"chapter": chapters.get(s.name), "stage": s.name, "stages": s.count,
+                     "command": s.cmd, "reads": ", ".join(s.data_deps) or "—",
+                     "produces": ", ".join(s.outs) or "—",
+                     "shown in": ", ".join(shown[s.name]) or "—",
+                     "SYNTHETIC": "yes" if s.name in synthetic else "", "_order": order})
+    df = pd.DataFrame(rows)
+    df["chapter"] = df["chapter"].astype("Int64")
+    df = df.sort_values(["chapter", "_order"], na_position="last", kind="stable")
+    return df.drop(columns="_order").reset_index(drop=True)
+
+
+def chapter_overview(smap: pd.DataFrame) -> pd.DataFrame:
+    """Per chapter of a :func:`study_map`: its title, its stages and the notebooks showing them."""
+    rows = []
+    for ch, g in smap.dropna(subset=["chapter"]).groupby("chapter", sort=True):
+        notebooks = sorted({n for cell in g["shown in"] for n in cell.split(", ") if n != "—"})
+        rows.append({"chapter": int(ch), "title": CHAPTER_TITLES.get(int(ch), ""),
+                     "stages": ", ".join(g["stage"]), "notebooks": ", ".join(notebooks)})
+    return pd.DataFrame(rows).set_index("chapter")
+
+
+def _layers(stages, edges) -> dict[str, int]:
+    """Column of each stage: the longest path from an input, except that the notebooks
+    share one column after every stage they may read (stages reading the notebooks'
+    outputs, such as a book, follow them)."""
+    before = {s.name: [a for a, b in edges if b == s.name] for s in stages}
+    notebooks = {s.name for s in stages if s.notebook}
+
+    def longest(fixed: dict) -> dict:
+        depth = dict(fixed)
+
+        def d(n, trail=()):
+            if n in depth:
+                return depth[n]
+            if n in trail:
+                raise InputError(f"the pipeline has a cycle through stage {n!r}")
+            depth[n] = 1 + max((d(m, trail + (n,)) for m in before[n]), default=-1)
+            return depth[n]
+
+        for s in stages:
+            d(s.name)
+        return depth
+
+    after_notebooks = _downstream_of(notebooks, stages, edges) - notebooks
+    plain = longest({})
+    column = 1 + max((plain[s.name] for s in stages
+                      if s.name not in notebooks | after_notebooks), default=-1)
+    return longest({n: column for n in notebooks})
+
+
+def plot_study_map(dvc_yaml="dvc.yaml", params_yaml="params.yaml", chapters=STAGE_CHAPTERS):
+    """The pipeline graph (like ``dvc dag``) drawn with matplotlib, coloured by chapter.
+
+    Boxes are stage families (``×N``: stages in the family); arrows run from a stage to the
+    stages that read its outputs. Columns: longest path from the inputs; the notebooks
+    form the last column.
+    """
+    import matplotlib.pyplot as plt
+
+    stages = read_stages(dvc_yaml, params_yaml)
+    edges = stage_edges(stages)
+    col = _layers(stages, edges)
+    ncol = max(col.values()) + 1
+    columns = {c: [s for s in stages if col[s.name] == c] for c in range(ncol)}
+    for c in columns:
+        columns[c].sort(key=lambda s: (chapters.get(s.name) or 99, s.name))
+    height = max(len(v) for v in columns.values())
+    pos = {}                                   # every column centred vertically
+    for c, members in columns.items():
+        for i, s in enumerate(members):
+            pos[s.name] = (c * 2.6, (len(members) - 1) / 2 - i)
+    cmap = plt.get_cmap("tab10")
+    fig, ax = plt.subplots(figsize=(2.3 * ncol + 1.5, 0.62 * height + 1.6))
+    for a, b in edges:
+        ax.annotate("", xy=pos[b], xytext=pos[a],
+                    arrowprops={"arrowstyle": "-|>", "color": "0.55", "lw": 0.8,
+                                "shrinkA": 30, "shrinkB": 30,
+                                "connectionstyle": "arc3,rad=0.05"})
+    for s in stages:
+        ch = chapters.get(s.name)
+        label = s.name + (f" ×{s.count}" if s.count > 1 else "")
+        ax.text(*pos[s.name], label, ha="center", va="center", fontsize=8,
+                bbox={"boxstyle": "round,pad=0.35", "fc": "0.9" if ch is None else cmap(ch - 1),
+                      "ec": "0.25", "alpha": 0.9})
+    handles = [plt.Line2D([], [], ls="", marker="s", ms=9, color=cmap(c - 1),
+                          label=f"Ch. {c}: {CHAPTER_TITLES[c]}")
+               for c in sorted({chapters[s.name] for s in stages if s.name in chapters})]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=2,
+              fontsize=7, frameon=False)
+    ys = [p[1] for p in pos.values()]
+    ax.set(xlim=(-1.4, (ncol - 1) * 2.6 + 1.4), ylim=(min(ys) - 0.7, max(ys) + 0.7))
+    ax.set_title("The study as a DVC pipeline: stages, grouped by chapter (from dvc.yaml)")
+    ax.axis("off")
+    return fig
