@@ -86,7 +86,7 @@ stages:
       - results/sensitivity.json
 
   notebook_01:
-    # Chapter 1: significance and the study map, parsed from this file. DVC refuses
+    # Chapter 1: significance and the study map, DVC's own reading of this file. DVC refuses
     # dvc.yaml as a dependency; a new stage needs its chapter in
     # lib/trunkdyn/report/studymap.py (enforced by tests/test_report.py), which reruns this
     # stage. After other edits of the pipeline: `dvc repro -f notebook_01`.

@@ -171,7 +171,7 @@ def test_study_map_counts_and_columns():
     assert smap.loc["stats_published", "SYNTHETIC"] == "" and smap.loc["rest_lengths", "SYNTHETIC"] == ""
     chapters = list(smap["chapter"].dropna())
     assert chapters == sorted(chapters)
-    edges = report.stage_edges(report.read_stages(DVC_YAML, PARAMS))
+    edges = set(report.stage_graph(DVC_YAML, PARAMS).edges)
     for edge in [("synth", "trials"), ("trials", "aggregate"), ("aggregate", "stats_synthetic"),
                  ("model_cycles", "muscle_forces"), ("muscle_forces", "tables_6"),
                  ("tables_6", "notebook_07"), ("rest_lengths", "notebook_07")]:
@@ -179,66 +179,78 @@ def test_study_map_counts_and_columns():
     assert ("stats_published", "trials") not in edges
 
 
+def _dvc_repo(path: Path, stages: dict, params: str | None = None) -> Path:
+    """A DVC repository (no git) at ``path`` with ``stages`` in its dvc.yaml."""
+    from dvc.repo import Repo
+
+    path.mkdir(parents=True, exist_ok=True)
+    Repo.init(str(path), no_scm=True).close()
+    if params is not None:
+        (path / "params.yaml").write_text(params)
+    (path / "dvc.yaml").write_text(yaml.safe_dump(stages, sort_keys=False))
+    return path / "dvc.yaml"
+
+
 def test_study_map_of_another_pipeline(tmp_path):
     """vars, foreach over a dict, matrix over literal lists; a stage with no chapter."""
-    (tmp_path / "params.yaml").write_text("groups: [a, b, c]\n")
-    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({
+    dvc_yaml = _dvc_repo(tmp_path / "other", {
         "vars": [{"pairs": {"x": 1, "y": 2}}],
         "stages": {
             "make": {"foreach": "${groups}", "do": {"cmd": "trunkdyn make ${item}",
                                                     "outs": ["results/m/${item}.json"]}},
-            "pair": {"foreach": "${pairs}", "do": {"cmd": "trunkdyn pair ${key}",
-                                                   "deps": ["results/m"],
-                                                   "outs": [{"results/p": {"cache": False}}]}},
+            "pair": {"foreach": "${pairs}",
+                     "do": {"cmd": "trunkdyn pair ${key}", "deps": ["results/m"],
+                            "outs": [{"results/p/${key}.csv": {"cache": False}}]}},
             "grid": {"matrix": {"u": [1, 2], "v": [1, 2, 3]},
                      "cmd": "trunkdyn grid ${item.u} ${item.v}",
-                     "deps": ["results/p/q.csv", "lib/x.py"], "outs": ["results/g/${item.u}"]},
-        }}, sort_keys=False))
-    smap = report.study_map(tmp_path / "dvc.yaml", tmp_path / "params.yaml",
+                     "deps": ["results/p/x.csv", "lib/x.py"],
+                     "outs": ["results/g/${item.u}-${item.v}"]},
+        }}, params="groups: [a, b, c]\n")
+    smap = report.study_map(dvc_yaml, dvc_yaml.with_name("params.yaml"),
                             chapters={"make": 3}).set_index("stage")
     assert smap["stages"].to_dict() == {"make": 3, "pair": 2, "grid": 6}
-    assert smap.loc["grid", "reads"] == "results/p/q.csv"
+    assert smap.loc["grid", "reads"] == "results/p/x.csv"
     assert smap.loc["grid", "command"] == "trunkdyn grid {u} {v}"
-    assert smap.loc["pair", "produces"] == "results/p"
+    assert smap.loc["pair", "command"] == "trunkdyn pair {key}"
+    assert smap.loc["pair", "produces"] == "results/p/{key}.csv"
     assert pd.isna(smap.loc["pair", "chapter"]) and smap.loc["make", "chapter"] == 3
     assert list(smap.index) == ["make", "pair", "grid"]    # by chapter, unassigned last
-    edges = report.stage_edges(report.read_stages(tmp_path / "dvc.yaml", tmp_path / "params.yaml"))
-    assert sorted(edges) == [("make", "pair"), ("pair", "grid")]
-    with pytest.raises(InputError, match="no such pipeline file"):
-        report.study_map(tmp_path / "absent.yaml")
-    (tmp_path / "bad.yaml").write_text("stages:\n  s:\n    foreach: ${nowhere}\n    do: {cmd: x}\n")
-    with pytest.raises(InputError, match=r"cannot resolve \$\{nowhere\}"):
-        report.study_map(tmp_path / "bad.yaml", tmp_path / "params.yaml")
+    assert list(report.stage_graph(dvc_yaml).edges) == [("make", "pair"), ("pair", "grid")]
+    assert report.stage_graph(dvc_yaml) is report.stage_graph(dvc_yaml)    # built once
+    # a changed params.yaml is seen (the graph is kept only while DVC's files are unchanged)
+    dvc_yaml.with_name("params.yaml").write_text("groups: [a, b]\n")
+    assert report.study_map(dvc_yaml).set_index("stage").loc["make", "stages"] == 2
 
 
-def test_stage_graph_is_dvc_dag(tmp_path):
-    """The family graph equals the one `dvc dag` builds from the same dvc.yaml."""
-    import shutil
-    import subprocess
-    import sys
+def test_pipeline_errors_are_input_errors(tmp_path):
+    """Each one line, naming the file: DVC's own message where DVC refuses the pipeline."""
+    def error(*args) -> str:
+        with pytest.raises(InputError) as err:
+            report.study_map(*args)
+        msg = str(err.value)
+        assert "\n" not in msg, msg
+        return msg
 
-    dvc = Path(sys.executable).with_name("dvc")
-    if not dvc.exists():
-        pytest.skip("dvc is not installed in this environment")
-    for name in ("dvc.yaml", "params.yaml"):
-        shutil.copy2(ROOT / name, tmp_path / name)
-    run = lambda *a: subprocess.run([str(dvc), *a], cwd=tmp_path, capture_output=True,  # noqa: E731
-                                    text=True, timeout=120)
-    assert run("init", "--no-scm", "-q").returncode == 0
-    dot = run("dag", "--dot")
-    assert dot.returncode == 0, dot.stderr
-    nodes = re.findall(r'^"([^"]+)";$', dot.stdout, re.M)
-    edges = {(a.split("@")[0], b.split("@")[0])
-             for a, b in re.findall(r'"([^"]+)" -> "([^"]+)"', dot.stdout)}
-    stages = report.read_stages(tmp_path / "dvc.yaml", tmp_path / "params.yaml")
-    assert set(report.stage_edges(stages)) == edges
-    counts = pd.Series([n.split("@")[0] for n in nodes]).value_counts().to_dict()
-    assert {s.name: s.count for s in stages} == counts
+    assert "no such pipeline file" in error(tmp_path / "absent" / "dvc.yaml")
+    unresolved = _dvc_repo(tmp_path / "bad", {"stages": {"s": {"foreach": "${nowhere}",
+                                                               "do": {"cmd": "x"}}}})
+    assert re.search(r"DVC cannot read the pipeline: .*nowhere", error(unresolved))
+    cycle = _dvc_repo(tmp_path / "loop", {"stages": {
+        "a": {"cmd": "x", "deps": ["b.txt"], "outs": ["a.txt"]},
+        "b": {"cmd": "y", "deps": ["a.txt"], "outs": ["b.txt"]}}})
+    assert "both a dependency and an output in stages" in error(cycle)    # a cycle
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    (plain / "dvc.yaml").write_text(cycle.read_text())
+    assert "not in a DVC repository" in error(plain / "dvc.yaml")
+    (plain / "pipeline.yaml").write_text(cycle.read_text())
+    assert "not named dvc.yaml" in error(plain / "pipeline.yaml")
+    assert str(cycle.with_name("params.yaml")) in error(cycle, tmp_path / "params.yaml")
 
 
 def test_output_stages_match_dvc_yaml():
     """Each default output is an out of the stage named in InputError messages."""
-    stages = {s.name: s for s in report.read_stages(DVC_YAML, PARAMS)}
+    stages = dict(report.stage_graph(DVC_YAML).nodes(data="stage"))
     for path, stage in report.OUTPUT_STAGES.items():
         assert any(o == path or o.startswith(path + "/") for o in stages[stage].outs), (path, stage)
 

@@ -1,32 +1,37 @@
-"""The pipeline's stage families and the edges between them, parsed from ``dvc.yaml``.
+"""The pipeline's stage families and the graph between them, as DVC reads ``dvc.yaml``.
 
-``foreach`` and ``matrix`` values given as ``${...}`` are resolved in ``params.yaml`` and the
-file's ``vars`` to count each family's stages; an edge joins two families when an output of
-one lies inside (or is) a dependency of the other.
+DVC does the work: it resolves the ``${...}`` templates from ``params.yaml`` and the
+file's ``vars``, expands every ``foreach``/``matrix`` stage (``trials`` →
+``trials@S01-before_symmetric_constrained``, ...) and links a stage to each stage whose
+outputs it depends on (``repo.index.graph``, the graph ``dvc dag`` draws). This module
+groups DVC's stages by family and returns the family graph as a :class:`networkx.DiGraph`
+for the study map (:mod:`.studymap`). Building DVC's index takes a few seconds (most of it
+parsing ``dvc.lock``), so the graph is kept until a file DVC read changes.
 """
 
 from __future__ import annotations
 
-import fnmatch
-import itertools
-import math
+import hashlib
 import re
+import sys
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
+import networkx as nx
 
 from ..errors import InputError
 
-__all__ = ["Stage", "read_stages", "stage_edges"]
+__all__ = ["Stage", "stage_graph"]
 
 
 @dataclass(frozen=True)
 class Stage:
     """One DVC stage, or one family of a ``foreach``/``matrix`` stage.
 
-    Paths and the command keep the family's placeholders as ``{name}`` (``${item.subject}``
-    → ``{subject}``, ``${item}`` → ``{item}``).
+    Paths and the command are the family's template, its placeholders written ``{name}``
+    (``${item.subject}`` → ``{subject}``, ``${item}`` → ``{item}``, ``${key}`` → ``{key}``);
+    ``count`` is the number of stages DVC expands it to.
     """
 
     name: str
@@ -53,107 +58,168 @@ class Stage:
 _VAR = re.compile(r"\$\{\s*([^}]+?)\s*\}")
 
 
-def _lookup(name: str, variables: dict, source: str):
-    value = variables
-    for key in name.split("."):
-        if not isinstance(value, dict) or key not in value:
-            raise InputError(f"cannot resolve ${{{name}}} (not in params.yaml or vars)",
-                             source=source)
-        value = value[key]
-    return value
-
-
-def _resolve(value, variables: dict, source: str):
-    """A ``foreach``/``matrix`` value: a literal list/dict or a whole ``${...}`` reference."""
-    if isinstance(value, str):
-        m = _VAR.fullmatch(value.strip())
-        if not m:
-            raise InputError(f"cannot expand {value!r}", source=source)
-        return _lookup(m.group(1), variables, source)
-    return value
-
-
-def _template(text: str) -> str:
-    return _VAR.sub(lambda m: "{" + m.group(1).removeprefix("item.") + "}", text)
+# Display only: DVC substitutes values, it has no "show the placeholder" rendering.
+def _placeholders(text: str) -> str:
+    return " ".join(_VAR.sub(lambda m: "{" + m.group(1).removeprefix("item.") + "}",
+                             text).split())
 
 
 def _paths(entries) -> tuple[str, ...]:
-    out = []
-    for e in entries or ():
-        out.append(_template(next(iter(e)) if isinstance(e, dict) else str(e)))
-    return tuple(out)
+    """Paths of a ``deps``/``outs`` list (an out with options is ``{path: {...}}``)."""
+    return tuple(_placeholders(next(iter(e)) if isinstance(e, dict) else str(e))
+                 for e in entries or ())
 
 
-def _params_keys(entries) -> tuple[str, ...]:
-    out = []
+def _param_keys(entries) -> tuple[str, ...]:
+    """Keys of a ``params`` list (``key`` or ``{file: [keys]}``)."""
+    keys = []
     for e in entries or ():
-        if isinstance(e, dict):                       # {file: [keys]}
-            for keys in e.values():
-                out += [str(k) for k in (keys or [])]
+        if isinstance(e, dict):
+            keys += [str(k) for ks in e.values() for k in (ks or [])]
         else:
-            out.append(str(e))
-    return tuple(out)
+            keys.append(str(e))
+    return tuple(keys)
 
 
-def read_stages(dvc_yaml="dvc.yaml", params_yaml="params.yaml") -> list[Stage]:
-    """The stages of ``dvc_yaml``, one per stage family, in file order.
+def _family(definition, count: int) -> Stage:
+    """A family from DVC's parsed definition: the ``do`` body or the matrix template.
 
-    ``foreach`` and ``matrix`` values given as ``${...}`` are resolved in ``params_yaml``
-    (DVC's default variables) and the file's own ``vars`` mappings, to count the stages of
-    each family.
+    The template (not one expanded member) is shown, so that a family's row says what
+    varies; DVC has checked its syntax and expanded it to ``count`` stages.
     """
-    src, path = str(dvc_yaml), Path(dvc_yaml)
+    from dvc.parsing import EntryDefinition
+
+    body = definition.definition if isinstance(definition, EntryDefinition) \
+        else definition.template
+    cmd = body.get("cmd", "")
+    return Stage(name=definition.name, count=count,
+                 cmd=_placeholders(" ".join(cmd) if isinstance(cmd, list) else str(cmd)),
+                 deps=_paths(body.get("deps")), outs=_paths(body.get("outs")),
+                 params=_param_keys(body.get("params")))
+
+
+def _one_line(exc: Exception) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _pipeline_file(dvc_yaml, params_yaml) -> Path:
+    path = Path(dvc_yaml)
     if not path.is_file():
-        raise InputError("no such pipeline file", source=src)
+        raise InputError("no such pipeline file", source=str(dvc_yaml))
+    if path.name != "dvc.yaml":
+        raise InputError("is not named dvc.yaml (the only pipeline file name DVC reads)",
+                         source=str(dvc_yaml))
+    path = path.resolve()
+    default = path.with_name("params.yaml")
+    if params_yaml is not None and Path(params_yaml).resolve() != default:
+        raise InputError(f"DVC takes the values of ${{...}} in {dvc_yaml} from {default} "
+                         "(and the file's vars), not from this file", source=str(params_yaml))
+    return path
+
+
+def _import_dvc():
+    """DVC's modules, imported without keeping what ``import dvc`` does to the console.
+
+    ``import dvc`` calls ``colorama.init()``, which wraps ``sys.stdout`` and ``sys.stderr``
+    in writers that flush at every write (a notebook's ``print("a:", "b")`` became four
+    outputs); the streams are restored.
+    """
+    out, err = sys.stdout, sys.stderr
     try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8")) or {}
-    except yaml.YAMLError as exc:
-        raise InputError(f"is not valid YAML ({exc})", source=src) from None
-    stages = doc.get("stages")
-    if not isinstance(stages, dict):
-        raise InputError("has no 'stages' mapping", source=src)
-    variables = {}
-    if Path(params_yaml).exists():
-        variables.update(yaml.safe_load(Path(params_yaml).read_text(encoding="utf-8")) or {})
-    for v in doc.get("vars", []) or []:
-        if isinstance(v, dict):
-            variables.update(v)
-    out = []
-    for name, spec in stages.items():
-        where = f"{src}, stage {name}"
-        if "foreach" in spec:
-            items = _resolve(spec["foreach"], variables, where)
-            count, body = len(items), spec.get("do", {})
-        elif "matrix" in spec:
-            axes = [_resolve(v, variables, where) for v in spec["matrix"].values()]
-            count, body = math.prod(len(a) for a in axes), spec
-        else:
-            count, body = 1, spec
-        cmd = body.get("cmd", "")
-        cmd = " ".join(cmd) if isinstance(cmd, list) else str(cmd)
-        out.append(Stage(name=name, count=count, cmd=" ".join(_template(cmd).split()),
-                         deps=_paths(body.get("deps")), outs=_paths(body.get("outs")),
-                         params=_params_keys(body.get("params"))))
-    return out
+        import dvc.exceptions
+        import dvc.parsing
+        import dvc.repo
+        import dvc.stage
+    finally:
+        sys.stdout, sys.stderr = out, err
+    return dvc
 
 
-def _pattern(part: str) -> str:
-    return re.sub(r"\{[^}]*\}", "*", part)
+def _read_dvc(path: Path):
+    """DVC's stages of ``path`` (expanded), the edges of DVC's graph, DVC's parsed file."""
+    dvc = _import_dvc()
+    DvcException, NotDvcRepoError = dvc.exceptions.DvcException, dvc.exceptions.NotDvcRepoError
+    Repo, PipelineStage = dvc.repo.Repo, dvc.stage.PipelineStage
+
+    try:
+        # DVC 3.67 calls a deprecated pygtrie API once per output: its noise, not ours
+        with warnings.catch_warnings(), Repo(str(path.parent)) as repo:
+            warnings.simplefilter("ignore", DeprecationWarning)
+            stages = [s for s in repo.index.stages
+                      if isinstance(s, PipelineStage) and Path(s.path).resolve() == path]
+            edges = list(repo.index.graph.edges)  # from a stage to a stage it depends on
+            resolver = stages[0].dvcfile.resolver if stages else None
+    except NotDvcRepoError:
+        raise InputError("is not in a DVC repository (run `dvc init` in its directory)",
+                         source=str(path)) from None
+    except DvcException as exc:
+        raise InputError(f"DVC cannot read the pipeline: {_one_line(exc)}",
+                         source=str(path)) from None
+    if not stages:
+        raise InputError("defines no stages", source=str(path))
+    return stages, edges, resolver
 
 
-def _related(a: str, b: str) -> bool:
-    """Whether one path lies inside (or is) the other; ``{placeholders}`` match anything."""
-    pa, pb = a.strip("/").split("/"), b.strip("/").split("/")
-    for x, y in zip(pa, pb):
-        if not (fnmatch.fnmatchcase(x, _pattern(y)) or fnmatch.fnmatchcase(y, _pattern(x))):
-            return False
-    return True
+def _build(path: Path) -> tuple[nx.DiGraph, tuple[Path, ...]]:
+    """DVC's stages of ``path`` grouped by family; the files DVC read to expand them."""
+    stages, dvc_edges, resolver = _read_dvc(path)
+    split_group_name = _import_dvc().parsing.split_group_name
+    family = {s: split_group_name(s.name)[0] for s in stages}    # trials@S01-... → trials
+    counts = {name: 0 for name in resolver.definitions}
+    for name in family.values():
+        counts[name] += 1
+    graph = nx.DiGraph()
+    for name, definition in resolver.definitions.items():           # in file order
+        graph.add_node(name, stage=_family(definition, counts[name]))
+    order = {name: i for i, name in enumerate(graph)}
+    edges = {(family[dep], family[stage]) for stage, dep in dvc_edges
+             if stage in family and dep in family and family[stage] != family[dep]}
+    graph.add_edges_from(sorted(edges, key=lambda e: (order[e[0]], order[e[1]])))
+    # DVC names the files it read (params.yaml, vars files) relative to the working directory
+    read = (path, *(Path(f).resolve() for f in resolver.context.imports))
+    return nx.freeze(graph), read
 
 
-def stage_edges(stages) -> list[tuple[str, str]]:
-    """Edges (producer, consumer) between stage families: an out of one is a dep of the other."""
-    edges = []
-    for a, b in itertools.product(stages, repeat=2):
-        if a.name != b.name and any(_related(o, d) for o in a.outs for d in b.deps):
-            edges.append((a.name, b.name))
-    return edges
+def _stamp(files) -> tuple:
+    """Digests of the files' contents (small files; a modification time can repeat)."""
+    return tuple(hashlib.blake2b(f.read_bytes()).digest() if f.is_file() else None
+                 for f in files)
+
+
+# dvc_yaml → (the files DVC read, their stamps, the graph)
+_GRAPHS: dict[Path, tuple[tuple[Path, ...], tuple, nx.DiGraph]] = {}
+
+
+def stage_graph(dvc_yaml="dvc.yaml", params_yaml=None) -> nx.DiGraph:
+    """The stage families of ``dvc_yaml`` and the edges between them, from DVC's index.
+
+    Parameters
+    ----------
+    dvc_yaml : path-like
+        A file named ``dvc.yaml`` inside a DVC repository (``dvc init``).
+    params_yaml : path-like, optional
+        Only checked: DVC takes ``${...}`` values from the ``params.yaml`` beside
+        ``dvc_yaml`` and the file's ``vars``; another file is an
+        :class:`~trunkdyn.errors.InputError`.
+
+    Returns
+    -------
+    networkx.DiGraph
+        Frozen; one node per stage family in file order, its :class:`Stage` the node
+        attribute ``stage``; an edge (producer, consumer) when a stage of the consumer
+        depends on an output of a stage of the producer (DVC's matching of outs and deps).
+
+    Raises
+    ------
+    InputError
+        The file is missing, not a ``dvc.yaml``, outside a DVC repository, or DVC cannot
+        read it (a ``${...}`` it cannot resolve, a cycle, overlapping outputs, ...).
+    """
+    path = _pipeline_file(dvc_yaml, params_yaml)
+    if path in _GRAPHS:
+        read, stamp, graph = _GRAPHS[path]
+        if _stamp(read) == stamp:
+            return graph
+    graph, read = _build(path)
+    _GRAPHS[path] = (read, _stamp(read), graph)
+    return graph

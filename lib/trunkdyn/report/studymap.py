@@ -1,6 +1,6 @@
 """The study map of Chapter 1: the pipeline's stages, their chapters and the notebooks showing them.
 
-The stages and the graph between them are parsed from ``dvc.yaml`` (:mod:`.pipeline`); declared
+The stages and the graph between them are DVC's (:func:`.pipeline.stage_graph`); declared
 here are only the dissertation's chapter titles (:data:`CHAPTER_TITLES`), the chapter of
 each stage family (:data:`STAGE_CHAPTERS`) and the stages that write SYNTHETIC data
 (:data:`SYNTHETIC_STAGES`). :func:`study_map` is the table, :func:`chapter_overview` its
@@ -9,10 +9,10 @@ summary per chapter and :func:`plot_study_map` the layered drawing.
 
 from __future__ import annotations
 
+import networkx as nx
 import pandas as pd
 
-from ..errors import InputError
-from .pipeline import read_stages, stage_edges
+from .pipeline import stage_graph
 
 __all__ = ["CHAPTER_TITLES", "STAGE_CHAPTERS", "SYNTHETIC_STAGES", "study_map",
            "chapter_overview", "plot_study_map"]
@@ -55,51 +55,41 @@ STAGE_CHAPTERS = {
 SYNTHETIC_STAGES = ("synth", "model_cycles")
 
 
-def _shown_in(stages, edges) -> dict[str, tuple[str, ...]]:
+def _notebook(graph: nx.DiGraph, name: str) -> str | None:
+    return graph.nodes[name]["stage"].notebook
+
+
+def _shown_in(graph: nx.DiGraph) -> dict[str, tuple[str, ...]]:
     """The nearest notebook stages downstream of each stage (a notebook stage: itself)."""
-    by_name = {s.name: s for s in stages}
-    after = {s.name: [] for s in stages}
-    for a, b in edges:
-        after[a].append(b)
     shown = {}
-    for s in stages:
-        if s.notebook:
-            shown[s.name] = (s.notebook,)
+    for name in graph:
+        if _notebook(graph, name):
+            shown[name] = (_notebook(graph, name),)
             continue
-        frontier, seen, found = [s.name], {s.name}, []
-        while frontier and not found:
-            nxt = []
-            for n in frontier:
-                for m in after[n]:
-                    if m not in seen:
-                        seen.add(m)
-                        (found if by_name[m].notebook else nxt).append(m)
-            frontier = nxt
-        shown[s.name] = tuple(sorted(by_name[m].notebook for m in found))
+        hops = {m: d for m, d in nx.single_source_shortest_path_length(graph, name).items()
+                if _notebook(graph, m)}
+        nearest = min(hops.values(), default=None)
+        shown[name] = tuple(sorted(_notebook(graph, m) for m, d in hops.items() if d == nearest))
     return shown
 
 
-def _downstream_of(sources, stages, edges) -> set[str]:
+def _downstream_of(graph: nx.DiGraph, sources) -> set[str]:
     """The stages in ``sources`` and every stage that depends on them, directly or not."""
-    reached = {s.name for s in stages if s.name in sources}
-    changed = True
-    while changed:
-        changed = False
-        for a, b in edges:
-            if a in reached and b not in reached:
-                reached.add(b)
-                changed = True
-    return reached
+    present = [s for s in sources if s in graph]
+    return set(present).union(*(nx.descendants(graph, s) for s in present))
 
 
-def study_map(dvc_yaml="dvc.yaml", params_yaml="params.yaml",
-              chapters=STAGE_CHAPTERS) -> pd.DataFrame:
+def study_map(dvc_yaml="dvc.yaml", params_yaml=None, chapters=STAGE_CHAPTERS) -> pd.DataFrame:
     """The study map: for each stage family of ``dvc_yaml``, its chapter and what it does.
 
     Parameters
     ----------
-    dvc_yaml, params_yaml : path-like
-        The pipeline and the parameters its ``foreach``/``matrix`` values come from.
+    dvc_yaml : path-like
+        The pipeline, a ``dvc.yaml`` inside a DVC repository, read by DVC
+        (:func:`~trunkdyn.report.pipeline.stage_graph`).
+    params_yaml : path-like, optional
+        The parameters its ``foreach``/``matrix`` values come from; DVC reads the
+        ``params.yaml`` beside ``dvc_yaml``, another file is an error.
     chapters : mapping
         Stage name → chapter (default :data:`STAGE_CHAPTERS`).
 
@@ -114,17 +104,16 @@ def study_map(dvc_yaml="dvc.yaml", params_yaml="params.yaml",
         ("yes" when the stage writes SYNTHETIC data or depends on a stage that does,
         :data:`SYNTHETIC_STAGES`).
     """
-    stages = read_stages(dvc_yaml, params_yaml)
-    edges = stage_edges(stages)
-    shown = _shown_in(stages, edges)
-    synthetic = _downstream_of(SYNTHETIC_STAGES, stages, edges)
+    graph = stage_graph(dvc_yaml, params_yaml)
+    shown = _shown_in(graph)
+    synthetic = _downstream_of(graph, SYNTHETIC_STAGES)
     rows = []
-    for order, s in enumerate(stages):
-        rows.append({"chapter": chapters.get(s.name), "stage": s.name, "stages": s.count,
+    for order, (name, s) in enumerate(graph.nodes(data="stage")):
+        rows.append({"chapter": chapters.get(name), "stage": name, "stages": s.count,
                      "command": s.cmd, "reads": ", ".join(s.data_deps) or "—",
                      "produces": ", ".join(s.outs) or "—",
-                     "shown in": ", ".join(shown[s.name]) or "—",
-                     "SYNTHETIC": "yes" if s.name in synthetic else "", "_order": order})
+                     "shown in": ", ".join(shown[name]) or "—",
+                     "SYNTHETIC": "yes" if name in synthetic else "", "_order": order})
     df = pd.DataFrame(rows)
     df["chapter"] = df["chapter"].astype("Int64")
     df = df.sort_values(["chapter", "_order"], na_position="last", kind="stable")
@@ -141,72 +130,57 @@ def chapter_overview(smap: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index("chapter")
 
 
-def _layers(stages, edges) -> dict[str, int]:
-    """Column of each stage: the longest path from an input, except that the notebooks
-    share one column after every stage they may read (stages reading the notebooks'
-    outputs, such as a book, follow them)."""
-    before = {s.name: [a for a, b in edges if b == s.name] for s in stages}
-    notebooks = {s.name for s in stages if s.notebook}
-
-    def longest(fixed: dict) -> dict:
-        depth = dict(fixed)
-
-        def d(n, trail=()):
-            if n in depth:
-                return depth[n]
-            if n in trail:
-                raise InputError(f"the pipeline has a cycle through stage {n!r}")
-            depth[n] = 1 + max((d(m, trail + (n,)) for m in before[n]), default=-1)
-            return depth[n]
-
-        for s in stages:
-            d(s.name)
-        return depth
-
-    after_notebooks = _downstream_of(notebooks, stages, edges) - notebooks
-    plain = longest({})
-    column = 1 + max((plain[s.name] for s in stages
-                      if s.name not in notebooks | after_notebooks), default=-1)
-    return longest({n: column for n in notebooks})
+def _layers(graph: nx.DiGraph) -> dict[str, int]:
+    """Column of each stage: the longest path from an input (networkx's topological
+    generations), except that the notebooks share one column after every stage they may
+    read (stages reading the notebooks' outputs, such as a book, follow them)."""
+    notebooks = {n for n in graph if _notebook(graph, n)}
+    after_notebooks = _downstream_of(graph, notebooks) - notebooks
+    plain = {n: i for i, gen in enumerate(nx.topological_generations(graph)) for n in gen}
+    column = 1 + max((plain[n] for n in graph if n not in notebooks | after_notebooks),
+                     default=-1)
+    depth = {}
+    for n in nx.topological_sort(graph):        # the generations again, notebooks pinned
+        depth[n] = column if n in notebooks else 1 + max(
+            (depth[m] for m in graph.predecessors(n)), default=-1)
+    return depth
 
 
-def plot_study_map(dvc_yaml="dvc.yaml", params_yaml="params.yaml", chapters=STAGE_CHAPTERS):
+def plot_study_map(dvc_yaml="dvc.yaml", params_yaml=None, chapters=STAGE_CHAPTERS):
     """The pipeline graph (like ``dvc dag``) drawn with matplotlib, coloured by chapter.
 
     Boxes are stage families (``×N``: stages in the family); arrows run from a stage to the
     stages that read its outputs. Columns: longest path from the inputs; the notebooks
-    form the last column.
+    form the last column. Arguments as for :func:`study_map`.
     """
     import matplotlib.pyplot as plt
 
-    stages = read_stages(dvc_yaml, params_yaml)
-    edges = stage_edges(stages)
-    col = _layers(stages, edges)
+    graph = stage_graph(dvc_yaml, params_yaml)
+    col = _layers(graph)
     ncol = max(col.values()) + 1
-    columns = {c: [s for s in stages if col[s.name] == c] for c in range(ncol)}
-    for c in columns:
-        columns[c].sort(key=lambda s: (chapters.get(s.name) or 99, s.name))
+    columns = {c: sorted((n for n in graph if col[n] == c),
+                         key=lambda n: (chapters.get(n) or 99, n)) for c in range(ncol)}
     height = max(len(v) for v in columns.values())
     pos = {}                                   # every column centred vertically
     for c, members in columns.items():
-        for i, s in enumerate(members):
-            pos[s.name] = (c * 2.6, (len(members) - 1) / 2 - i)
+        for i, n in enumerate(members):
+            pos[n] = (c * 2.6, (len(members) - 1) / 2 - i)
     cmap = plt.get_cmap("tab10")
     fig, ax = plt.subplots(figsize=(2.3 * ncol + 1.5, 0.62 * height + 1.6))
-    for a, b in edges:
+    for a, b in graph.edges:
         ax.annotate("", xy=pos[b], xytext=pos[a],
                     arrowprops={"arrowstyle": "-|>", "color": "0.55", "lw": 0.8,
                                 "shrinkA": 30, "shrinkB": 30,
                                 "connectionstyle": "arc3,rad=0.05"})
-    for s in stages:
-        ch = chapters.get(s.name)
-        label = s.name + (f" ×{s.count}" if s.count > 1 else "")
-        ax.text(*pos[s.name], label, ha="center", va="center", fontsize=8,
+    for n, s in graph.nodes(data="stage"):
+        ch = chapters.get(n)
+        label = n + (f" ×{s.count}" if s.count > 1 else "")
+        ax.text(*pos[n], label, ha="center", va="center", fontsize=8,
                 bbox={"boxstyle": "round,pad=0.35", "fc": "0.9" if ch is None else cmap(ch - 1),
                       "ec": "0.25", "alpha": 0.9})
     handles = [plt.Line2D([], [], ls="", marker="s", ms=9, color=cmap(c - 1),
                           label=f"Ch. {c}: {CHAPTER_TITLES[c]}")
-               for c in sorted({chapters[s.name] for s in stages if s.name in chapters})]
+               for c in sorted({chapters[n] for n in graph if n in chapters})]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=2,
               fontsize=7, frameon=False)
     ys = [p[1] for p in pos.values()]
