@@ -18,6 +18,7 @@ an unforced forward simulation used by the verification tests.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import lru_cache
 from types import SimpleNamespace
@@ -124,21 +125,45 @@ def derive() -> Derivation:
                       extra={"com": com, "deformations": defs})
 
 
-@lru_cache(maxsize=1)
-def numeric() -> dict:
-    """NumPy functions of (q, qd, qdd, params) compiled from :func:`derive` (with CSE)."""
+#: The NumPy functions of :func:`numeric`: name → (arguments, expression) of the derivation.
+_FUNCTIONS = {
+    "residual": lambda d: ((d.q, d.qd, d.qdd, d.params), d.residual),
+    "bias": lambda d: ((d.q, d.qd, d.params), d.bias),
+    "mass": lambda d: ((d.q, d.params), d.mass_matrix),
+    "kinetic": lambda d: ((d.q, d.qd, d.params), d.kinetic),
+    "potential": lambda d: ((d.q, d.params), d.potential),
+    "dissipation": lambda d: ((d.q, d.qd, d.params), d.dissipation),
+}
+
+
+@lru_cache(maxsize=None)
+def _compiled(name: str):
     import sympy as sp
 
-    d = derive()
-    args = (d.q, d.qd, d.qdd, d.params)
-    return {
-        "residual": sp.lambdify(args, d.residual, "numpy", cse=True),
-        "bias": sp.lambdify(args[:2] + (d.params,), d.bias, "numpy", cse=True),
-        "mass": sp.lambdify((d.q, d.params), d.mass_matrix, "numpy", cse=True),
-        "kinetic": sp.lambdify((d.q, d.qd, d.params), d.kinetic, "numpy", cse=True),
-        "potential": sp.lambdify((d.q, d.params), d.potential, "numpy", cse=True),
-        "dissipation": sp.lambdify((d.q, d.qd, d.params), d.dissipation, "numpy", cse=True),
-    }
+    args, expr = _FUNCTIONS[name](derive())
+    return sp.lambdify(args, expr, "numpy", cse=True)
+
+
+class _Functions(Mapping):
+    """The functions of :func:`numeric`, each compiled when first used (each takes one to
+    two seconds, and most callers need one or two of the six)."""
+
+    def __getitem__(self, name: str):
+        if name not in _FUNCTIONS:
+            raise KeyError(name)
+        return _compiled(name)
+
+    def __iter__(self):
+        return iter(_FUNCTIONS)
+
+    def __len__(self) -> int:
+        return len(_FUNCTIONS)
+
+
+def numeric() -> Mapping:
+    """NumPy functions of (q, qd, qdd, params) compiled from :func:`derive` (with CSE):
+    ``residual``, ``bias``, ``mass``, ``kinetic``, ``potential``, ``dissipation``."""
+    return _Functions()
 
 
 def parameter_vector(subject: Subject, rest: np.ndarray,
