@@ -51,6 +51,41 @@ def test_bridge_translates_and_solves_a_known_problem():
     assert nlp.solve().success and m.x.value == pytest.approx(0.0, abs=1e-7)
 
 
+def test_bridge_walks_deep_trees_and_translates_shared_expressions_once():
+    """An expression tree nested deeper than Python's recursion limit translates (without
+    changing the limit) and evaluates as NumPy does; a named Expression used many times is
+    translated once, so the CasADi graph does not grow with its uses."""
+    import sys
+
+    import casadi as ca
+    import pyomo.environ as pyo
+
+    m = pyo.ConcreteModel()
+    m.x = pyo.Var(initialize=0.3)
+    m.p = pyo.Param(mutable=True, initialize=1.5)
+    depth = 25_000                  # deeper than a recursive walk under a 20 000-frame limit
+    e = m.x
+    for _ in range(depth):
+        e = pyo.sin(e) * m.p
+    x, p = ca.SX.sym("x"), ca.SX.sym("p")
+    limit = sys.getrecursionlimit()
+    (out,) = bridge.pyomo_to_casadi([e], {id(m.x): 0}, {id(m.p): 0}, x, p)
+    assert sys.getrecursionlimit() == limit
+    ref = 0.3
+    for _ in range(depth):
+        ref = np.sin(ref) * 1.5
+    assert float(ca.Function("f", [x, p], [out])(0.3, 1.5)) == pytest.approx(ref, rel=1e-12)
+
+    m.e = pyo.Expression(expr=sum(pyo.cos(m.x * k) for k in range(1, 41)))
+
+    def nodes(uses):
+        exprs = [m.e * k for k in range(1, uses + 1)]
+        outs = bridge.pyomo_to_casadi(exprs, {id(m.x): 0}, {id(m.p): 0}, x, p)
+        return ca.Function("g", [x, p], [ca.vertcat(*outs)]).n_nodes()
+
+    assert nodes(50) - nodes(1) < 4 * 49            # a product and its constant per use
+
+
 def test_translated_eom_equal_the_numpy_equations(problem):
     """Pyomo (sympy CSE + global-origin muscle terms) → CasADi equals E(q, q̇, q̈) − Σα f Q̂
     computed with NumPy from the library's own kinematics and eqs. 5.10–5.16; the

@@ -57,71 +57,106 @@ def _unary(name: str):
         raise SolverError(f"the CasADi bridge cannot translate the function {name!r}") from None
 
 
+def _add(node, args):
+    out = args[0]
+    for a in args[1:]:
+        out = out + a
+    return out
+
+
+def _operation(node):
+    """The translation of Pyomo expression nodes of ``node``'s class: a function of a node
+    and its translated arguments."""
+    import casadi as ca
+    from pyomo.core.expr import numeric_expr as ne
+
+    if node.is_named_expression_type():         # named expressions pass their argument on
+        return lambda node, args: args[0]
+    table = ((ne.SumExpression, _add), (ne.LinearExpression, _add),
+             (ne.ProductExpression, lambda node, args: args[0] * args[1]),
+             (ne.MonomialTermExpression, lambda node, args: args[0] * args[1]),
+             (ne.DivisionExpression, lambda node, args: args[0] / args[1]),
+             (ne.PowExpression, lambda node, args: args[0] ** args[1]),
+             (ne.NegationExpression, lambda node, args: -args[0]),
+             (ne.AbsExpression, lambda node, args: ca.fabs(args[0])),
+             (ne.UnaryFunctionExpression,
+              lambda node, args: _unary(node.getname())(args[0])))
+    for base, fn in table:
+        if isinstance(node, base):
+            return fn
+    raise SolverError(f"the CasADi bridge cannot translate {type(node).__name__}")
+
+
+def _casadi_walker(var_index: dict, param_index: dict, x, p):
+    """A Pyomo expression walker that returns the CasADi translation of an expression.
+
+    Built on :class:`pyomo.core.expr.visitor.StreamBasedExpressionVisitor`, which falls
+    back to a non-recursive walk for deep trees. One memo (by ``id`` of the Pyomo node)
+    serves every expression the walker is given: a node reached again — a named
+    ``Expression`` component (the equations of motion's common sub-expressions), a
+    variable, a shared sub-tree — is translated once and its CasADi graph reused.
+    """
+    from pyomo.core.expr.visitor import StreamBasedExpressionVisitor
+
+    memo: dict[int, object] = {}
+    operations: dict[type, object] = {}
+
+    def leaf(node):
+        if node.is_variable_type():
+            return float(node.value) if node.fixed else x[var_index[id(node)]]
+        if node.is_parameter_type():
+            idx = param_index.get(id(node))
+            return float(node.value) if idx is None else p[idx]
+        if node.is_constant() or node.is_fixed():
+            return float(node())
+        raise SolverError(f"cannot translate the Pyomo leaf {node!r}")  # pragma: no cover
+
+    def before_child(parent, child, child_idx):
+        if isinstance(child, (int, float)):
+            return False, float(child)
+        key = id(child)
+        if key in memo:
+            return False, memo[key]
+        if child.is_expression_type():
+            return True, None
+        memo[key] = out = leaf(child)
+        return False, out
+
+    def exit_node(node, args):
+        op = operations.get(type(node))
+        if op is None:
+            op = operations[type(node)] = _operation(node)
+        memo[id(node)] = out = op(node, args)
+        return out
+
+    def initialize(expr):
+        descend, result = before_child(None, expr, 0)
+        return descend, None if descend else result
+
+    return StreamBasedExpressionVisitor(initializeWalker=initialize,
+                                        beforeChild=before_child, exitNode=exit_node)
+
+
 def pyomo_to_casadi(exprs, var_index: dict, param_index: dict, x, p) -> list:
     """Translate Pyomo expressions to CasADi, given symbol vectors ``x`` and ``p``.
 
-    ``var_index`` and ``param_index`` map ``id(component data)`` to a position in ``x``
-    and ``p``. Returns a list of CasADi expressions.
+    Parameters
+    ----------
+    exprs : sequence of Pyomo expressions (or numbers)
+    var_index, param_index : dict
+        ``id(component data)`` → position in ``x`` and ``p``. Fixed variables and
+        parameters not in ``param_index`` become their current values.
+    x, p : casadi.SX
+        Symbol vectors of the decision variables and the parameters.
+
+    Returns
+    -------
+    list
+        CasADi expressions, one per expression; sub-expressions shared between or within
+        them are translated once (:func:`_casadi_walker`).
     """
-    from pyomo.core.expr import numeric_expr as ne
-
-    memo: dict[int, object] = {}
-
-    def walk(node):
-        key = id(node)
-        if key in memo:
-            return memo[key]
-        if isinstance(node, (int, float)):
-            return float(node)
-        if not node.is_expression_type():
-            if node.is_variable_type():
-                if node.fixed:
-                    out = float(node.value)
-                else:
-                    out = x[var_index[id(node)]]
-            elif node.is_parameter_type():
-                idx = param_index.get(id(node))
-                out = float(node.value) if idx is None else p[idx]
-            elif node.is_constant() or node.is_fixed():
-                out = float(node())
-            else:  # pragma: no cover - unknown leaf
-                raise SolverError(f"cannot translate the Pyomo leaf {node!r}")
-            memo[key] = out
-            return out
-        if node.is_named_expression_type():
-            out = walk(node.expr)
-            memo[key] = out
-            return out
-        args = [walk(a) for a in node.args]
-        if isinstance(node, (ne.SumExpression, ne.LinearExpression)):
-            out = args[0]
-            for a in args[1:]:
-                out = out + a
-        elif isinstance(node, (ne.ProductExpression, ne.MonomialTermExpression)):
-            out = args[0] * args[1]
-        elif isinstance(node, ne.DivisionExpression):
-            out = args[0] / args[1]
-        elif isinstance(node, ne.PowExpression):
-            out = args[0] ** args[1]
-        elif isinstance(node, ne.NegationExpression):
-            out = -args[0]
-        elif isinstance(node, ne.AbsExpression):
-            import casadi as ca
-            out = ca.fabs(args[0])
-        elif isinstance(node, ne.UnaryFunctionExpression):
-            out = _unary(node.getname())(args[0])
-        else:
-            raise SolverError(f"the CasADi bridge cannot translate {type(node).__name__}")
-        memo[key] = out
-        return out
-
-    import sys
-    limit = sys.getrecursionlimit()
-    sys.setrecursionlimit(max(limit, 20000))
-    try:
-        return [walk(e) for e in exprs]
-    finally:
-        sys.setrecursionlimit(limit)
+    walker = _casadi_walker(var_index, param_index, x, p)
+    return [walker.walk_expression(e) for e in exprs]
 
 
 def _is_constant(expr) -> bool:
