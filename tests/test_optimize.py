@@ -86,6 +86,24 @@ def test_bridge_walks_deep_trees_and_translates_shared_expressions_once():
     assert nodes(50) - nodes(1) < 4 * 49            # a product and its constant per use
 
 
+def test_eom_cse_has_only_operations_pyomo_converts_directly():
+    """The common sub-expressions of M and b, converted by Pyomo's sympy2pyomo_expression,
+    hold sums, products, squares, sin and cos only: Pyomo would turn a square root or a
+    reciprocal into a float power (``x**0.5``, ``x**-1.0``), another CasADi graph."""
+    import sympy as sp
+
+    _, _, repl, reduced = fm._eom_cse()
+    kinds, exponents = set(), set()
+    for e in [e for _, e in repl] + list(reduced):
+        for node in sp.preorder_traversal(e):
+            if node.args:
+                kinds.add(node.func)
+            if node.is_Pow:
+                exponents.add(node.exp)
+    assert kinds <= {sp.Add, sp.Mul, sp.Pow, sp.sin, sp.cos}
+    assert exponents == {2}
+
+
 def test_translated_eom_equal_the_numpy_equations(problem):
     """Pyomo (sympy CSE + global-origin muscle terms) → CasADi equals E(q, q̇, q̈) − Σα f Q̂
     computed with NumPy from the library's own kinematics and eqs. 5.10–5.16; the

@@ -109,59 +109,35 @@ def _eom_cse():
     return d, upper, repl, reduced
 
 
-def _sympy_to_pyomo(expr, env):
-    import pyomo.environ as pyo
-    import sympy as sp
-
-    def conv(e):
-        if e.is_Symbol:
-            return env[e]
-        if e.is_Number:
-            return float(e)
-        if e.is_Add:
-            out = conv(e.args[0])
-            for a in e.args[1:]:
-                out = out + conv(a)
-            return out
-        if e.is_Mul:
-            out = conv(e.args[0])
-            for a in e.args[1:]:
-                out = out * conv(a)
-            return out
-        if e.is_Pow:
-            base, ex = e.args
-            if ex == sp.Rational(1, 2):
-                return pyo.sqrt(conv(base))
-            if ex == -1:
-                return 1.0 / conv(base)
-            if ex.is_Integer and int(ex) > 0:
-                return conv(base) ** int(ex)
-            return conv(base) ** conv(ex)
-        if isinstance(e, sp.sin):
-            return pyo.sin(conv(e.args[0]))
-        if isinstance(e, sp.cos):
-            return pyo.cos(conv(e.args[0]))
-        raise TypeError(f"cannot translate {type(e).__name__} to Pyomo")
-
-    return conv(expr)
-
-
 def _rigid_body_terms(block, setup: Setup, q, qd):
-    """Pyomo expressions of M(q) (18 × 18 nested list) and b(q, q̇) (18) on ``block``."""
+    """Pyomo expressions of M(q) (18 × 18 nested list) and b(q, q̇) (18) on ``block``.
+
+    The sympy common sub-expressions become ``block.cse`` (named Expressions, which the
+    CasADi bridge translates once), converted by Pyomo's ``sympy2pyomo_expression``. Its
+    symbol map is filled directly, as the derivation's symbols are not Pyomo's: model
+    constants → numbers, q and q̇ → the step's expressions, each CSE symbol → its
+    Expression. The CSE has sums, products, squares, sin and cos only, for which Pyomo's
+    conversion builds the expressions a direct one would (a square root would become
+    ``x**0.5``, a reciprocal ``x**-1.0``); it is slower, once per model
+    (benchmarks/README.md).
+    """
     import pyomo.environ as pyo
+    from pyomo.core.expr.sympy_tools import PyomoSympyBimap, sympy2pyomo_expression
 
     from ..model.eom import parameter_vector
 
     d, upper, repl, reduced = _eom_cse()
-    env = {s: float(v) for s, v in zip(d.params, parameter_vector(
-        setup.subject, setup.rest, setup.props, setup.gravity))}
+    symbols = PyomoSympyBimap()
+    env = symbols.sympy2pyomo
+    env.update((s, float(v)) for s, v in zip(d.params, parameter_vector(
+        setup.subject, setup.rest, setup.props, setup.gravity)))
     env.update(zip(d.q, q))
     env.update(zip(d.qd, qd))
     block.cse = pyo.Expression(range(len(repl)))
     for k, (sym, e) in enumerate(repl):
-        block.cse[k] = _sympy_to_pyomo(e, env)
+        block.cse[k] = sympy2pyomo_expression(e, symbols)
         env[sym] = block.cse[k]
-    out = [_sympy_to_pyomo(e, env) for e in reduced]
+    out = [sympy2pyomo_expression(e, symbols) for e in reduced]
     mass = [[None] * geo.N_DOF for _ in range(geo.N_DOF)]
     for (i, k), e in zip(upper, out[:len(upper)]):
         mass[i][k] = mass[k][i] = e
