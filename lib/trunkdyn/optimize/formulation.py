@@ -113,16 +113,16 @@ def _rigid_body_terms(block, setup: Setup, q, qd):
     """Pyomo expressions of M(q) (18 × 18 nested list) and b(q, q̇) (18) on ``block``.
 
     The sympy common sub-expressions become ``block.cse`` (named Expressions, which the
-    CasADi bridge translates once), converted by Pyomo's ``sympy2pyomo_expression``. Its
-    symbol map is filled directly, as the derivation's symbols are not Pyomo's: model
-    constants → numbers, q and q̇ → the step's expressions, each CSE symbol → its
-    Expression. The CSE has sums, products, squares, sin and cos only, for which Pyomo's
-    conversion builds the expressions a direct one would (a square root would become
-    ``x**0.5``, a reciprocal ``x**-1.0``); it is slower, once per model
-    (benchmarks/README.md).
+    CasADi bridge translates once), converted by Pyomo's ``Sympy2PyomoVisitor`` (the
+    walker of ``sympy2pyomo_expression``, built once here). Its symbol map is filled
+    directly, as the derivation's symbols are not Pyomo's: model constants → numbers, q
+    and q̇ → the step's expressions, each CSE symbol → its Expression. The CSE has sums,
+    products, squares, sin and cos only, for which Pyomo's conversion builds the
+    expressions a direct one would (a square root would become ``x**0.5``, a reciprocal
+    ``x**-1.0``); it is slower, once per model (benchmarks/README.md).
     """
     import pyomo.environ as pyo
-    from pyomo.core.expr.sympy_tools import PyomoSympyBimap, sympy2pyomo_expression
+    from pyomo.core.expr.sympy_tools import PyomoSympyBimap, Sympy2PyomoVisitor
 
     from ..model.eom import parameter_vector
 
@@ -133,11 +133,12 @@ def _rigid_body_terms(block, setup: Setup, q, qd):
         setup.subject, setup.rest, setup.props, setup.gravity)))
     env.update(zip(d.q, q))
     env.update(zip(d.qd, qd))
+    convert = Sympy2PyomoVisitor(symbols).walk_expression   # one walker for all
     block.cse = pyo.Expression(range(len(repl)))
     for k, (sym, e) in enumerate(repl):
-        block.cse[k] = sympy2pyomo_expression(e, symbols)
+        block.cse[k] = convert(e)
         env[sym] = block.cse[k]
-    out = [sympy2pyomo_expression(e, symbols) for e in reduced]
+    out = [convert(e) for e in reduced]
     mass = [[None] * geo.N_DOF for _ in range(geo.N_DOF)]
     for (i, k), e in zip(upper, out[:len(upper)]):
         mass[i][k] = mass[k][i] = e
