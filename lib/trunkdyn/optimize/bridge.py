@@ -33,10 +33,9 @@ IPOPT_OPTIONS: dict = {
     "print_time": False,
     "ipopt.constr_viol_tol": 1e-8,
     "ipopt.max_iter": 500,
-    # MUMPS without its own row/column scaling and permutation, ordered by QAMD: its
-    # automatic choice (METIS, with scaling) factorises the muscle-force KKT systems
-    # slower (subject 1: cycle 5.5 → 4.0 s, per-step median 25.6 → 20.2 ms; the same
-    # iterations and optima for subjects 1, 3 and 5; benchmarks/README.md).
+    # MUMPS without its own row/column scaling and permutation, ordered by QAMD: cheaper
+    # factorisations of the muscle-force KKT systems than its automatic choice (METIS,
+    # with scaling), at the same iterations (timings: benchmarks/README.md).
     "ipopt.mumps_scaling": 0,
     "ipopt.mumps_permuting_scaling": 0,
     "ipopt.mumps_pivot_order": 6,
@@ -243,8 +242,8 @@ class CasadiNLP:
                 raise SolverError(f"constraint {c.name}: two parameter-dependent bounds are "
                                   "not supported by the CasADi bridge")
         out = pyomo_to_casadi(exprs, self.var_index, self.param_index, x, p)
-        # CasADi's common-subexpression elimination shrinks the translated graph (and the
-        # derivative graphs built from it) about threefold.
+        # CasADi's common-subexpression elimination shrinks the translated graph and the
+        # derivative graphs built from it (sizes: benchmarks/README.md).
         f = ca.cse(sense * out[0])
         g = ca.cse(ca.vertcat(*out[1:])) if self.constraints else ca.SX(0, 1)
         self.lbg = np.array(lbg, float)

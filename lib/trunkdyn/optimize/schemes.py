@@ -36,15 +36,14 @@ __all__ = ["StepProblem", "step_problem", "CycleSolution", "solve_per_step",
 
 SCHEMES = ("per-step", "simultaneous")
 
-#: Ipopt options for the whole-cycle problem: the adaptive barrier update takes 58 instead
-#: of 95 iterations for subject 1 (same optimum; measured, benchmarks/README.md).
+#: Ipopt options for the whole-cycle problem: the adaptive barrier update takes fewer
+#: iterations than the monotone one, to the same optimum (benchmarks/README.md).
 CYCLE_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
 #: Ipopt options for per-step solves after the first: start from the previous step's
-#: primal-dual solution with a small initial barrier parameter, updated adaptively
-#: (subject 1, steps along the simultaneous solution: median 36 cold → 24.5 warm → 17.5
-#: warm and adaptive iterations). Starting points and multipliers are pushed 1e-4 inside
-#: their bounds: closer (1e-6) the first step is blocked by the bounds and a few steps
-#: take 50-100 iterations (median 19 → 17 iterations; benchmarks/README.md).
+#: primal-dual solution with a small initial barrier parameter, updated adaptively, which
+#: saves iterations over a cold start. Starting points and multipliers are pushed 1e-4
+#: inside their bounds: closer (1e-6), the first iteration is blocked by the bounds and a
+#: few steps take many more iterations (iteration counts: benchmarks/README.md).
 WARM_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-4,
                 "ipopt.warm_start_mult_bound_push": 1e-4, "ipopt.mu_init": 1e-4,
                 "ipopt.mu_strategy": "adaptive"}
