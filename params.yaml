@@ -30,6 +30,10 @@ stability:
   horizon_s: 4.0           # s, length of the divergence curve (Appendix B plots 0-4)
   fit_s: [0.0, 1.5]        # s, least-squares fit window (Appendix B: time <= 1.5)
   cycle_period_s: 2.0      # s, for lambda per cycle (Ch. 3: 30 cycles per minute)
+  # nearest-neighbour pool: all = every delay vector, each step averaging the pairs still in
+  # the series (Rosenstein et al. 1993); followable = only vectors followable for the whole
+  # horizon (nolds, neurokit2)
+  neighbours: all
   # False nearest neighbours (Kennel et al. 1992; trunkdyn.stability.fnn_dimension).
   fnn:
     max_dim: 10              # largest dimension examined by false nearest neighbours

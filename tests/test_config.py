@@ -98,6 +98,8 @@ def test_bound_lists_are_the_twelve_of_appendix_b():
      "parameter 'model.rest_posture' (item 3) must be one of cycle_start, upright, mean, got 'sitting'"),
     (r"^  rest_posture:", "  rest_posture: [mean, mean]\n",
      "parameter 'model.rest_posture' must be a list of 5 values, got 2 values"),
+    (r"^  neighbours:", "  neighbours: some\n",
+     "parameter 'stability.neighbours' must be one of all, followable, got 'some'"),
 ])
 def test_bad_value_names_key_and_line(tmp_path, old, new, message):
     path, line = _edited(tmp_path, old, new)

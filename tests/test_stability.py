@@ -66,7 +66,8 @@ def test_agrees_with_nolds_lyap_r(lorenz_x):
         import nolds
     x = lorenz_x[:3000]
     w = mean_period(x)
-    ours = max_lyapunov(x, dt_s=0.01, dim=6, delay_samples=12, theiler_samples=w, horizon_s=1.0, fit_s=(0, 1.0))
+    ours = max_lyapunov(x, dt_s=0.01, dim=6, delay_samples=12, theiler_samples=w, horizon_s=1.0,
+                        fit_s=(0, 1.0), neighbours="followable")
     ref, (ks, curve, _) = nolds.lyap_r(x, emb_dim=6, lag=12, min_tsep=w, tau=0.01,
                                        trajectory_len=101, fit="poly", fit_offset=0,
                                        debug_data=True)
@@ -243,3 +244,55 @@ def test_divergence_curve_batches_and_bounds(lorenz_x):
                                _divergence_dense(x, nb[::7], 0, 5, 9), rtol=0, atol=1e-12)
     with pytest.raises(InputError, match="past the end"):
         divergence_curve(x, np.full(n, x.size - 10), 80, 5, 9)
+
+
+def _brute_force_all(x, dim, delay, theiler, horizon):
+    """Rosenstein et al. (1993) written out pair by pair: the nearest neighbour of every
+    delay vector among all vectors outside the Theiler window (smallest index on ties),
+    and at step k the mean of ln d over the pairs whose two vectors both exist."""
+    y = embed(x, dim, delay)
+    m = len(y)
+    d = np.linalg.norm(y[:, None, :] - y[None, :, :], axis=-1)
+    i = np.arange(m)
+    d[np.abs(i[:, None] - i[None, :]) <= theiler] = np.inf
+    nb = np.argmin(d, axis=1)
+    curve = np.empty(horizon + 1)
+    for k in range(horizon + 1):
+        ok = np.maximum(i, nb) + k < m
+        curve[k] = np.mean(np.log(np.linalg.norm(y[i[ok] + k] - y[nb[ok] + k], axis=1)))
+    return curve
+
+
+def test_all_neighbours_curve_equals_the_pairwise_definition(lorenz_x):
+    x = lorenz_x[:900]
+    r = max_lyapunov(x, dt_s=0.01, dim=4, delay_samples=9, theiler_samples=40,
+                     horizon_s=1.2, fit_s=(0.0, 1.0), neighbours="all")
+    ref = _brute_force_all(x, 4, 9, 40, 120)
+    np.testing.assert_allclose(r.divergence, ref, rtol=0, atol=1e-12)
+    assert r.n_pairs == 900 - 27 and r.neighbours == "all"
+    # the followable pool is a different estimate on the same series
+    f = max_lyapunov(x, dt_s=0.01, dim=4, delay_samples=9, theiler_samples=40,
+                     horizon_s=1.2, fit_s=(0.0, 1.0), neighbours="followable")
+    assert f.n_pairs == 900 - 27 - 120 and abs(f.divergence - r.divergence).max() > 1e-3
+
+
+@pytest.mark.parametrize("series", ["lorenz", "trunk"])
+def test_lambda_does_not_depend_on_the_horizon_with_all_neighbours(series, lorenz_x,
+                                                                   synth_trial):
+    """At a fixed fit window λmax is the same (≤ 1e-9 relative) for horizons of 1, 2 and
+    4 s with every vector as a neighbour: the horizon only sets how far the curve is drawn.
+    With the followable vectors only (nolds, neurokit2) it is not."""
+    if series == "lorenz":
+        x, kw = lorenz_x[:6000], dict(dt_s=0.01, dim=5, delay_samples=11, fit_s=(0.0, 1.0))
+    else:
+        from trunkdyn import kinematics as kin
+        from trunkdyn.io import read_sensor_export
+        x, kw = kin.preprocess(read_sensor_export(synth_trial)).x, dict(fit_s=(0.0, 1.0))
+    lam = {nb: [max_lyapunov(x, horizon_s=h, neighbours=nb, **kw) for h in (1.0, 2.0, 4.0)]
+           for nb in ("all", "followable")}
+    a = np.array([r.lambda_max for r in lam["all"]])
+    assert np.abs(a - a[-1]).max() <= 1e-9 * abs(a[-1]), a
+    for r in lam["all"][:-1]:                      # the shorter curve is a prefix, bit for bit
+        np.testing.assert_array_equal(r.divergence, lam["all"][-1].divergence[:r.divergence.size])
+    f = np.array([r.lambda_max for r in lam["followable"]])
+    assert np.abs(f - f[-1]).max() > 1e-4 * abs(f[-1]), f

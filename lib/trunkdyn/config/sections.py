@@ -103,6 +103,10 @@ class Stability(Section):
     fit_s: tuple[NonNegativeFloat, NonNegativeFloat] = Field(
         (0.0, 1.5), description="s, least-squares fit window (Appendix B: time <= 1.5)")
     cycle_period_s: PositiveFloat = Field(2.0, description="s, for lambda per cycle (Ch. 3: 30 cycles per minute)")
+    neighbours: Literal["all", "followable"] = Field(
+        "all", description="nearest-neighbour pool: all = every delay vector, each step averaging the "
+                           "pairs still in the series (Rosenstein et al. 1993); followable = only vectors "
+                           "followable for the whole horizon (nolds, neurokit2)")
     fnn: FNN = FNN()
     ami: AMI = AMI()
 

@@ -34,7 +34,7 @@ class LyapunovResult:
     time : ndarray
         Time of each divergence-curve point, ``k·dt`` for k = 0..horizon, s.
     divergence : ndarray
-        ``⟨ln d_i(k)⟩`` averaged over all nearest-neighbour pairs (eq. 2.5).
+        ``⟨ln d_i(k)⟩`` averaged over the nearest-neighbour pairs (eq. 2.5).
     fit : tuple of float
         Fit window (start, end), s.
     dim, delay, theiler : int
@@ -42,7 +42,10 @@ class LyapunovResult:
     dt, cycle_period : float
         Sampling interval and cycle period, s.
     n_pairs : int
-        Number of nearest-neighbour pairs averaged.
+        Number of nearest-neighbour pairs (at step 0; with ``neighbours="all"`` later steps
+        average the pairs still in the series).
+    neighbours : str
+        The pool of vectors and neighbours, ``"all"`` or ``"followable"``.
     """
 
     lambda_max: float
@@ -57,6 +60,7 @@ class LyapunovResult:
     dt: float
     cycle_period: float
     n_pairs: int
+    neighbours: str = "all"
 
     def to_dict(self) -> dict:
         """Scalars, JSON-ready (the curve is left out; see :meth:`to_dataset`)."""
@@ -65,7 +69,8 @@ class LyapunovResult:
                 "intercept": float(self.intercept), "fit_s": [float(v) for v in self.fit],
                 "dimension": int(self.dim), "delay": int(self.delay),
                 "theiler": int(self.theiler), "dt": float(self.dt),
-                "cycle_period_s": float(self.cycle_period), "n_pairs": int(self.n_pairs)}
+                "cycle_period_s": float(self.cycle_period), "n_pairs": int(self.n_pairs),
+                "neighbours": self.neighbours}
 
     def to_dataset(self):
         """The divergence curve and the scalars as an :class:`xarray.Dataset`."""
@@ -86,12 +91,19 @@ def _steps(seconds: float, dt: float) -> int:
 
 
 def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int,
-                     delay: int, *, max_elements: int = 1 << 17) -> np.ndarray:
+                     delay: int, *, n_vectors: int | None = None,
+                     max_elements: int = 1 << 17) -> np.ndarray:
     """⟨ln d_i(k)⟩ for k = 0..horizon over pairs (i, neighbor[i]) (Rosenstein eq. 10).
 
     ``d_i(k)`` is the Euclidean distance between delay vectors ``i + k`` and
     ``neighbor[i] + k`` of ``x`` (dimension ``dim``, delay ``delay``). Pairs whose distance
     at step k is exactly zero are left out of that step's mean (their logarithm is −∞).
+
+    ``n_vectors`` (the number of delay vectors of ``x``): each step k averages only the
+    pairs that still exist, ``max(i, neighbor[i]) + k < n_vectors`` (Rosenstein et al.
+    1993, with neighbours searched among all vectors); a step with no pair is −∞.
+    Without it every pair must exist for the whole horizon (neighbours searched among the
+    followable vectors only, as nolds and neurokit2 do).
 
     Neighbouring trajectories stay neighbours: consecutive points i, i+1, ... often have
     neighbours j, j+1, ... at the same offset δ = j − i. For such a run the pair (i+1,
@@ -120,10 +132,17 @@ def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int
     span = (dim - 1) * delay
     if n == 0:
         return np.full(h1, -np.inf)
-    if nb.min() < 0 or max(n, int(nb.max()) + 1) + horizon + span > x.size:
-        raise InputError("neighbour indices, horizon and embedding window run past the end "
-                         f"of the series of {x.size} samples")
-    ra, rl, order, ub, us, ul, ud = _curve_runs(nb, horizon)
+    if n_vectors is None:
+        limit = max(n, int(nb.max()) + 1) + horizon
+        if nb.min() < 0 or limit + span > x.size:
+            raise InputError("neighbour indices, horizon and embedding window run past the "
+                             f"end of the series of {x.size} samples")
+    else:
+        limit = int(n_vectors)
+        if nb.min() < 0 or max(n, int(nb.max()) + 1) > limit or limit + span > x.size:
+            raise InputError(f"neighbour indices beyond the {limit} delay vectors, or more "
+                             f"vectors than the series of {x.size} samples holds")
+    ra, rl, order, ub, us, ul, ud = _curve_runs(nb, horizon, limit)
     cum = np.cumsum(ul)
     buf = np.empty(int(min(max(int(max_elements), int(ul.max())), cum[-1])))
     total = np.zeros(h1)
@@ -141,12 +160,13 @@ def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int
         return np.where(count > 0, total / count, -np.inf)
 
 
-def _curve_runs_kernel(nb, horizon):
+def _curve_runs_kernel(nb, horizon, limit):
     """Runs of constant offset ``nb[i] − i`` and the merged diagonal stretches they need.
 
     Returns the runs (start ``ra``, length ``rl``), ``order`` (runs sorted by offset, then
     start) and the stretches: stretch u covers diagonal samples ``us[u] .. us[u] + ul[u]``
-    of offset ``ud[u]`` and serves the runs ``order[ub[u]:ub[u + 1]]``.
+    of offset ``ud[u]`` and serves the runs ``order[ub[u]:ub[u + 1]]``. A stretch ends
+    where one of its two vectors would pass the last of ``limit`` delay vectors.
     """
     n = nb.size
     nr = 1
@@ -187,6 +207,9 @@ def _curve_runs_kernel(nb, horizon):
             if e1 > u1:
                 u1 = e1
             g1 += 1
+        cap = limit - off if off > 0 else limit
+        if u1 > cap:
+            u1 = cap
         ub[nu] = g
         us[nu] = u0
         ul[nu] = u1 - u0
@@ -233,7 +256,8 @@ def _curve_acc_kernel(buf, ra, rl, order, ub, us, ul, u_lo, u_hi, horizon, total
     """Add every pair's ln d(k) to ``total[k]`` (and 1 to ``count[k]`` unless d(k) = 0).
 
     ``buf`` holds ln d² of stretches u_lo..u_hi−1 back to back (−∞ where d = 0); it is
-    overwritten with ln d.
+    overwritten with ln d. A pair starting at stretch sample t is followed for
+    ``min(horizon + 1, stretch length − t)`` steps (the stretch ends with the series).
     """
     h1 = horizon + 1
     p = 0
@@ -263,17 +287,28 @@ def _curve_acc_kernel(buf, ra, rl, order, ub, us, ul, u_lo, u_hi, horizon, total
             o = ra[r] - us[u]
             rn = rl[r]
             for t in range(o, o + rn):
-                lt = lg[t:t + h1]
-                for k in range(h1):
+                m = ln - t
+                if m > h1:
+                    m = h1
+                lt = lg[t:t + m]
+                for k in range(m):
                     total[k] += lt[k]
             if zeros:
                 for t in range(o, o + rn):
-                    zt = nz[t:t + h1]
-                    for k in range(h1):
+                    m = ln - t
+                    if m > h1:
+                        m = h1
+                    zt = nz[t:t + m]
+                    for k in range(m):
                         count[k] += zt[k]
             else:
                 for k in range(h1):
-                    count[k] += rn
+                    c = ln - k - o
+                    if c > rn:
+                        c = rn
+                    if c <= 0:
+                        break
+                    count[k] += c
         p += ln
 
 
@@ -337,18 +372,51 @@ def fit_slope(time: np.ndarray, curve: np.ndarray, fit_s: tuple, dt_s: float
     return float(slope), float(intercept)
 
 
+def _checked(dim, delay, dt, horizon, fit, neighbours):
+    """The checked (dimension, delay, horizon in samples, fit window) of :func:`max_lyapunov`."""
+    dim = _check_int(dim, "embedding dimension", 1)
+    delay = _check_int(delay, "delay", 1)
+    if not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"sampling interval dt must be positive, got {dt!r}")
+    fit = (float(fit[0]), float(fit[1]))
+    if not (0 <= fit[0] < fit[1]):
+        raise InputError(f"fit window must satisfy 0 ≤ start < end, got {fit}")
+    if not (np.isfinite(horizon) and horizon > 0):
+        raise InputError(f"horizon must be positive, got {horizon!r}")
+    if fit[1] > horizon + 1e-9:
+        raise InputError(f"fit window ends at {fit[1]:g} s, after the horizon of "
+                         f"{horizon:g} s")
+    k0, k1 = int(np.ceil(fit[0] / dt - 1e-9)), _steps(fit[1], dt)
+    if k1 - k0 < 1:
+        raise InputError(f"fit window {fit} s holds fewer than 2 samples at dt = {dt:g} s")
+    if neighbours not in ("all", "followable"):
+        raise InputError(f"neighbours must be 'all' or 'followable', got {neighbours!r}")
+    return dim, delay, _steps(horizon, dt), fit
+
+
 def max_lyapunov(x, *, dt_s: float = _S.dt_s, dim: int = _S.dim,
                  delay_samples: int = _S.delay_samples, theiler_samples: int | None = None,
                  horizon_s: float = _S.horizon_s, fit_s: tuple = _S.fit_s,
-                 cycle_period_s: float | None = _S.cycle_period_s) -> LyapunovResult:
+                 cycle_period_s: float | None = _S.cycle_period_s,
+                 neighbours: str = _S.neighbours) -> LyapunovResult:
     """Maximum finite-time Lyapunov exponent λmax of a series (Rosenstein et al. 1993).
 
-    The series is embedded (eq. 2.1); every delay vector that can be followed for
-    ``horizon_s`` seconds gets its nearest neighbour among those vectors more than
-    ``theiler_samples`` samples away in time; ``⟨ln d(k)⟩`` is averaged over all pairs for
-    k = 0..horizon_s/dt_s; λmax is the least-squares slope over ``fit_s`` (eq. 2.5-2.6).
-    The keyword arguments are the fields of :class:`trunkdyn.config.Stability` (the
-    defaults are its defaults): ``config.stability.feed(max_lyapunov, x)``.
+    The series is embedded (eq. 2.1) and every delay vector gets its nearest neighbour
+    among the vectors more than ``theiler_samples`` samples away in time; ``⟨ln d(k)⟩`` is
+    averaged over the pairs for k = 0..horizon_s/dt_s; λmax is the least-squares slope
+    over ``fit_s`` (eq. 2.5-2.6). The keyword arguments are the fields of
+    :class:`trunkdyn.config.Stability` (the defaults are its defaults):
+    ``config.stability.feed(max_lyapunov, x)``.
+
+    Which vectors take part is ``neighbours``:
+
+    - ``"all"`` (default; Rosenstein et al. 1993): every vector, its neighbour searched
+      among all vectors; step k averages the pairs whose two vectors are both still in
+      the series k samples later. The curve up to step k, and so λmax for a given fit
+      window, does not depend on the horizon, which only sets how far it is drawn.
+    - ``"followable"`` (nolds ``lyap_r``, neurokit2): only the vectors that can be
+      followed for the whole horizon, neighbours among those, every pair at every step.
+      A longer horizon leaves fewer vectors, so λmax moves with the horizon.
 
     Parameters
     ----------
@@ -370,6 +438,8 @@ def max_lyapunov(x, *, dt_s: float = _S.dt_s, dim: int = _S.dim,
     cycle_period_s : float or None
         Period used for ``lambda_per_cycle``, s (default 2 s, the metronome's, Chapter 3);
         None: the mean period of the series × dt_s.
+    neighbours : {"all", "followable"}
+        The pool of vectors and neighbours, see above (default ``"all"``).
 
     Returns
     -------
@@ -382,39 +452,29 @@ def max_lyapunov(x, *, dt_s: float = _S.dt_s, dim: int = _S.dim,
         Constant or non-finite series, bad parameters, or a series too short for the
         embedding, horizon and Theiler window.
     """
-    dt, delay, theiler, horizon, fit, cycle_period = (dt_s, delay_samples, theiler_samples,
-                                                      horizon_s, fit_s, cycle_period_s)
+    dt, theiler, cycle_period = dt_s, theiler_samples, cycle_period_s
     x = as_series(x)
-    dim = _check_int(dim, "embedding dimension", 1)
-    delay = _check_int(delay, "delay", 1)
-    if not (np.isfinite(dt) and dt > 0):
-        raise InputError(f"sampling interval dt must be positive, got {dt!r}")
-    fit = (float(fit[0]), float(fit[1]))
-    if not (0 <= fit[0] < fit[1]):
-        raise InputError(f"fit window must satisfy 0 ≤ start < end, got {fit}")
-    if not (np.isfinite(horizon) and horizon > 0):
-        raise InputError(f"horizon must be positive, got {horizon!r}")
-    if fit[1] > horizon + 1e-9:
-        raise InputError(f"fit window ends at {fit[1]:g} s, after the horizon of "
-                         f"{horizon:g} s")
-    h = _steps(horizon, dt)
-    k0, k1 = int(np.ceil(fit[0] / dt - 1e-9)), _steps(fit[1], dt)
-    if k1 - k0 < 1:
-        raise InputError(f"fit window {fit} s holds fewer than 2 samples at dt = {dt:g} s")
+    dim, delay, h, fit = _checked(dim, delay_samples, dt, horizon_s, fit_s, neighbours)
     if theiler is None:
         theiler = mean_period(x)
     theiler = _check_int(theiler, "Theiler window", 0)
     n_vec = x.size - (dim - 1) * delay
-    n_pairs = n_vec - h
-    if n_pairs <= 2 * theiler + 1:
+    followable = n_vec - h
+    if followable <= 2 * theiler + 1:
         need = (dim - 1) * delay + h + 2 * theiler + 2
         raise InputError(
             f"series of {x.size} samples is too short: dimension {dim} × delay {delay}, a "
             f"horizon of {h} samples and a Theiler window of {theiler} samples need at "
             f"least {need}")
     y = embed(x, dim, delay)
-    neighbor, _ = theiler_neighbors(y[:n_pairs], theiler)
-    curve = divergence_curve(x, neighbor, h, dim, delay)
+    if neighbours == "all":
+        n_pairs = n_vec
+        neighbor, _ = theiler_neighbors(y, theiler)
+        curve = divergence_curve(x, neighbor, h, dim, delay, n_vectors=n_vec)
+    else:
+        n_pairs = followable
+        neighbor, _ = theiler_neighbors(y[:n_pairs], theiler)
+        curve = divergence_curve(x, neighbor, h, dim, delay)
     t = np.arange(h + 1) * dt
     slope, intercept = fit_slope(t, curve, fit, dt)
     if cycle_period is None:
@@ -422,4 +482,5 @@ def max_lyapunov(x, *, dt_s: float = _S.dt_s, dim: int = _S.dim,
     return LyapunovResult(lambda_max=float(slope), lambda_per_cycle=float(slope * cycle_period),
                           intercept=float(intercept), time=t, divergence=curve, fit=fit,
                           dim=dim, delay=delay, theiler=theiler, dt=float(dt),
-                          cycle_period=float(cycle_period), n_pairs=int(n_pairs))
+                          cycle_period=float(cycle_period), n_pairs=int(n_pairs),
+                          neighbours=neighbours)
