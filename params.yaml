@@ -18,8 +18,13 @@ preprocess:
   keep: 20                 # cycles analysed (Ch. 3: "6000 data points per 20 movement cycles")
   drop_last: 5             # cycles removed at the end (Ch. 3)
   n_samples: 6000          # samples of the kept cycles after resampling (Ch. 3, Appendix B)
-  cycle_period_s: 2.0      # s, metronome period for cycle detection (Ch. 3: 30 cycles per minute)
+  # s, cycle period for cycle detection; null = detected from the flexion angle
+  # (autocorrelation); the dissertation's metronome: 2.0 (Ch. 3: 30 cycles per minute)
+  cycle_period_s: null
   angles: relative         # relative (T10 in S1 frame) | appendix_b (difference of Euler angles)
+  # s, longest gap (missing frames x sampling interval) filled by a cubic spline in C3D
+  # marker trajectories or segment angles (trunkdyn choice)
+  max_gap_s: 0.1
 
 # Delay embedding and Rosenstein's λmax (Chapters 2-3; trunkdyn.stability).
 stability:

@@ -107,7 +107,7 @@ def _mutate(path, line_no, fn, name):
     ("nan", "line 31: column 4 is 'nan'"),
     ("columns", "line 12: has 18 columns, expected 19"),
     ("orthonormal", "line 40: T10 rotation matrix is not orthonormal"),
-    ("rate", "sampling rate is 50 Hz, expected 100 Hz"),
+    ("rate", "sampled at 50 Hz, but the header has no sampling_rate_hz line"),
 ])
 def test_bad_sensor_files(cli, tmp_path, case, message):
     good = _good_file(tmp_path)
@@ -136,12 +136,12 @@ def test_bad_sensor_files(cli, tmp_path, case, message):
     assert not out.exists() and not list(tmp_path.glob(".out.nc*"))
 
 
-def test_fewer_than_thirty_cycles(cli, tmp_path):
-    p = Synth(duration_s=40.0)
+def test_fewer_cycles_than_kept(cli, tmp_path):
+    p = Synth(duration_s=30.0)
     rows = write_cohort(tmp_path, p, subjects=[1], trials=[("before", "symmetric", "free", 1)])
     out = tmp_path / "o.nc"
     res = cli("trial", tmp_path / rows[0]["path"], "--out", out)
-    _one_line_error(res, "complete movement cycles, need at least 30")
+    _one_line_error(res, "complete movement cycles, need at least 20 (preprocess.keep")
     assert not out.exists()
 
 

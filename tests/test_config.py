@@ -13,6 +13,7 @@ import yaml
 
 from trunkdyn import config as cf
 from trunkdyn import kinematics as kin
+from trunkdyn import segments
 from trunkdyn import stability as st
 from trunkdyn.config import BOUND_NAMES, DEFAULTS, load_config
 from trunkdyn.errors import InputError
@@ -98,6 +99,10 @@ def test_bound_lists_are_the_twelve_of_appendix_b():
      "parameter 'model.rest_posture' (item 3) must be one of cycle_start, upright, mean, got 'sitting'"),
     (r"^  rest_posture:", "  rest_posture: [mean, mean]\n",
      "parameter 'model.rest_posture' must be a list of 5 values, got 2 values"),
+    (r"^  max_gap_s:", "  max_gap_s: -0.1\n",
+     "parameter 'preprocess.max_gap_s' must be at least 0, got -0.1"),
+    (r"^  cycle_period_s: null", "  cycle_period_s: 0\n",
+     "parameter 'preprocess.cycle_period_s' must be greater than 0, got 0"),
     (r"^  neighbours:", "  neighbours: some\n",
      "parameter 'stability.neighbours' must be one of all, followable, got 'some'"),
 ])
@@ -186,7 +191,8 @@ def test_params_yaml_is_the_defaults_written_by_the_config():
 
 #: Each section (or subsection) and the library functions its fields feed.
 FEEDS = {
-    "preprocess": (DEFAULTS.preprocess, [kin.preprocess]),
+    "preprocess": (DEFAULTS.preprocess, [kin.preprocess, segments.read_recording,
+                                         segments.c3d_recording]),
     "stability": (DEFAULTS.stability, [st.max_lyapunov]),
     "stability.fnn": (DEFAULTS.stability.fnn, [st.fnn_dimension]),
     "stability.ami": (DEFAULTS.stability.ami, [st.ami_delay]),

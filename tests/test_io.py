@@ -110,8 +110,13 @@ def test_wrong_sampling_rate(tmp_path):
     rng = np.random.default_rng(1)
     m = Rotation.random(100, random_state=rng).as_matrix()
     write_sensor_export(p, np.arange(100) / 60.0, m, m)  # 60 Hz, header says nothing
-    with pytest.raises(InputError, match=r"sampling rate is 60 Hz, expected 100 Hz"):
+    with pytest.raises(InputError, match=r"sampled at 60 Hz, but the header has no "
+                       r"sampling_rate_hz line and 100 Hz \(Chapter 3\) is assumed; give the "
+                       r"rate \(trunkdyn trial --fs 60\)"):
         read_sensor_export(p)
+    assert read_sensor_export(p, fs=60.0).attrs["sampling_rate_hz"] == 60.0
+    with pytest.raises(InputError, match=r"sampling rate is 60 Hz, expected 120 Hz"):
+        read_sensor_export(p, fs=120.0)
 
 
 def test_gap_and_non_monotonic_time(tmp_path):

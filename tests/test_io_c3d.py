@@ -1,6 +1,8 @@
-"""C3D reader and writer (trunkdyn.io.c3d)."""
+"""C3D reader and writer (trunkdyn.io.c3d, trunkdyn.io.c3d_check): what a file holds."""
 
 from __future__ import annotations
+
+import struct
 
 import ezc3d
 import numpy as np
@@ -8,9 +10,11 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from trunkdyn.errors import InputError
-from trunkdyn.io import read_sensor_export, write_sensor_export
 from trunkdyn.io.c3d import read_c3d, write_c3d
 
+from .conftest import ROOT
+
+DATA = ROOT / "tests" / "data"
 FS = 100.0
 N = 60
 
@@ -22,9 +26,12 @@ def _recording(seed: int = 7, n: int = N, t0: float = 0.0):
     return time, t10, s1
 
 
-def _ezc3d_file(path, *, rate=FS, points=None, point_labels=(), rotations=None,
-                rotation_labels=()):
-    """Write a C3D directly with ezc3d, independently of write_c3d."""
+def ezc3d_file(path, *, rate=FS, points=None, point_labels=(), rotations=None,
+               rotation_labels=(), residuals=None):
+    """Write a C3D directly with ezc3d, independently of write_c3d.
+
+    ``points`` (3, marker, frame); ``rotations`` (4, 4, segment, frame); ``residuals``
+    (marker, frame), -1 for an invalid sample."""
     c = ezc3d.c3d()
     c["parameters"]["POINT"]["RATE"]["value"] = np.array([rate])
     if points is None:
@@ -34,116 +41,52 @@ def _ezc3d_file(path, *, rate=FS, points=None, point_labels=(), rotations=None,
     pts[:3] = points
     c["parameters"]["POINT"]["LABELS"]["value"] = list(point_labels)
     c["data"]["points"] = pts
+    if residuals is not None:
+        c["data"]["meta_points"]["residuals"] = residuals[None].astype(float)
     if rotations is not None:
         c["data"]["rotations"] = rotations
         c.add_parameter("ROTATION", "LABELS", list(rotation_labels))
     c.write(str(path))
 
 
-@pytest.mark.parametrize("content, kw", [
-    ("ROTATION section", {}),
-    ("ROTATION section", {"markers": False}),
-    ("markers", {"rotations": False}),
-])
-@pytest.mark.parametrize("synthetic", [False, True])
-def test_round_trip_matches_sensor_export(tmp_path, content, kw, synthetic):
-    time, t10, s1 = _recording()
-    write_c3d(tmp_path / "trial.c3d", time, t10, s1, synthetic=synthetic, **kw)
-    write_sensor_export(tmp_path / "trial.exp", time, t10, s1)
-    ds = read_c3d(tmp_path / "trial.c3d")
-    ref = read_sensor_export(tmp_path / "trial.exp")
-
-    assert ds.attrs["format"] == "C3D"
-    assert ds.attrs["c3d_content"] == content
-    assert ds.attrs["synthetic"] == int(synthetic)
-    assert ds.attrs["sampling_rate_hz"] == pytest.approx(FS)
-    assert ds["rotation"].dims == ref["rotation"].dims
-    assert list(ds["sensor"].values) == list(ref["sensor"].values)
-    np.testing.assert_allclose(ds["time"].values, ref["time"].values, atol=1e-9)
-    np.testing.assert_allclose(ds["rotation"].values, ref["rotation"].values, atol=1e-5)
-    # and against the matrices themselves, so a transpose shared by both paths would show
-    np.testing.assert_allclose(ds["rotation"].sel(sensor="T10").values, t10, atol=1e-5)
-    np.testing.assert_allclose(ds["rotation"].sel(sensor="S1").values, s1, atol=1e-5)
-
-
-def test_markers_give_sensor_to_lab_matrix(tmp_path):
-    """Independent of write_c3d: markers placed along known sensor axes.
-
-    The Y marker is off the y axis (only in the x-y plane), so Gram-Schmidt is exercised.
-    """
-    n = 5
-    true = Rotation.random(n, random_state=3).as_matrix()
-    true[0] = Rotation.from_euler("z", 90, degrees=True).as_matrix()  # x axis → lab +y
-    origin = np.array([120.0, -40.0, 800.0])
-    x_axis, y_axis = true[:, :, 0], true[:, :, 1]  # columns = sensor axes in the lab
-    markers = []
-    for o in (origin, origin + 300.0):
-        markers += [np.tile(o, (n, 1)), o + 80.0 * x_axis, o + 50.0 * x_axis + 30.0 * y_axis]
-    points = np.stack(markers, axis=1).transpose(2, 1, 0)  # (xyz, marker, frame)
-    labels = ["T10_O", "T10_X", "T10_Y", "S1_O", "S1_X", "S1_Y"]
-    _ezc3d_file(tmp_path / "m.c3d", points=points, point_labels=labels)
-
-    ds = read_c3d(tmp_path / "m.c3d")
-    assert ds.attrs["c3d_content"] == "markers"
-    got = ds["rotation"].sel(sensor="T10").values
-    np.testing.assert_allclose(got, true, atol=1e-5)
-    # R21 = 1: the sensor x axis is the lab y axis (rows as in the export: R11 R12 R13 / R21 ..)
-    assert ds["rotation"].sel(sensor="T10", row=2, col=1).values[0] == pytest.approx(1.0, abs=1e-6)
-    np.testing.assert_allclose(ds["rotation"].sel(sensor="S1").values, true, atol=1e-5)
-
-
-def test_rotation_section_rows_and_labels(tmp_path):
-    """Independent of write_c3d: the 3×3 block is taken as [row, col], by label."""
-    n = 4
-    t10 = Rotation.random(n, random_state=11).as_matrix()
-    s1 = Rotation.random(n, random_state=12).as_matrix()
-    rot = np.zeros((4, 4, 3, n))
+def test_points_and_rotations_as_arrays(tmp_path):
+    """Independent of write_c3d: positions come back (frame, marker, xyz), the 3×3 block
+    of each segment [row, col], invalid samples NaN, labels stripped, time base."""
+    n = 7
+    rng = np.random.default_rng(0)
+    points = rng.normal(0, 500, (3, 2, n))
+    res = np.zeros((2, n))
+    res[1, 3] = -1.0                                              # invalid sample
+    mats = Rotation.random(n, random_state=2).as_matrix()
+    rot = np.zeros((4, 4, 2, n))
     rot[3, 3] = 1.0
-    rot[:3, :3, 0] = np.eye(3)[:, :, None]  # an unrelated segment first
-    rot[:3, :3, 1] = np.moveaxis(s1, 0, -1)
-    rot[:3, :3, 2] = np.moveaxis(t10, 0, -1)
-    rot[:3, 3, :, :] = 7.0  # translation, ignored
-    _ezc3d_file(tmp_path / "r.c3d", rotations=rot, rotation_labels=["PELVIS", "S1", "T10"])
+    rot[:3, :3, 0] = np.eye(3)[:, :, None]
+    rot[:3, :3, 1] = np.moveaxis(mats, 0, -1)
+    rot[:3, 3] = 9.0                                              # translation, ignored
+    ezc3d_file(tmp_path / "r.c3d", points=points, point_labels=[" A ", "Subj:B"],
+               residuals=res, rotations=rot, rotation_labels=["world", "pelvis_4X4"])
+    c = read_c3d(tmp_path / "r.c3d")
+    assert c.point_labels == ("A", "Subj:B") and c.rotation_labels == ("world", "pelvis_4X4")
+    assert c.points.shape == (n, 2, 3) and c.rotations.shape == (n, 2, 3, 3)
+    np.testing.assert_allclose(c.points[:, 0], points[:, 0].T, rtol=1e-6)
+    assert np.isnan(c.points[3, 1]).all() and np.isfinite(np.delete(c.points[:, 1], 3, 0)).all()
+    np.testing.assert_allclose(c.rotations[:, 1], mats, atol=1e-6)
+    assert c.rate == FS and c.rotation_rate == FS and c.first_frame == 0
+    assert c.frames.frames == n and c.frames.basis == "POINT:FRAMES"
+    assert c.synthetic == 0 and c.point_units == "mm"
 
-    ds = read_c3d(tmp_path / "r.c3d")
-    assert ds.attrs["c3d_content"] == "ROTATION section"
-    np.testing.assert_allclose(ds["rotation"].sel(sensor="T10").values, t10, atol=1e-6)
-    np.testing.assert_allclose(ds["rotation"].sel(sensor="S1").values, s1, atol=1e-6)
 
-
-@pytest.mark.parametrize("kw", [{}, {"rotations": False}])
-def test_custom_labels_and_first_frame(tmp_path, kw):
+@pytest.mark.parametrize("synthetic", [False, True])
+def test_write_c3d_round_trip(tmp_path, synthetic):
     time, t10, s1 = _recording(t0=2.5)
-    write_c3d(tmp_path / "t.c3d", time, t10, s1, **kw)
-    with pytest.raises(InputError):
-        read_c3d(tmp_path / "t.c3d", t10="S1", s1="S1")
-    ds = read_c3d(tmp_path / "t.c3d", t10="S1", s1="T10")  # swapped on purpose
-    np.testing.assert_allclose(ds["rotation"].sel(sensor="T10").values, s1, atol=1e-6)
-    np.testing.assert_allclose(ds["time"].values, time, atol=1e-9)
-    assert ds["time"].values[0] == pytest.approx(2.5)
-
-
-def test_missing_label_lists_labels_present(tmp_path):
-    time, t10, s1 = _recording()
-    path = tmp_path / "t.c3d"
-    write_c3d(path, time, t10, s1, rotations=False)
-    with pytest.raises(InputError) as err:
-        read_c3d(path, t10="T12")
-    msg = str(err.value)
-    assert err.value.source == str(path)
-    assert "T12_O" in msg and "T12_X" in msg and "T12_Y" in msg
-    for present in ("T10_O", "T10_X", "T10_Y", "S1_O", "S1_X", "S1_Y"):
-        assert present in msg
-
-
-def test_missing_rotation_label_falls_back_and_lists(tmp_path):
-    time, t10, s1 = _recording()
-    path = tmp_path / "t.c3d"
-    write_c3d(path, time, t10, s1, markers=False)
-    with pytest.raises(InputError) as err:
-        read_c3d(path, s1="L5")
-    msg = str(err.value)
-    assert "'L5'" in msg and "ROTATION: T10, S1" in msg
+    write_c3d(tmp_path / "t.c3d", time, t10, s1, synthetic=synthetic)
+    c = read_c3d(tmp_path / "t.c3d")
+    assert c.synthetic == int(synthetic)
+    assert c.first_frame == 250 and c.frame_label(0) == "frame 251"
+    assert c.point_labels == ("T10_O", "T10_X", "T10_Y", "S1_O", "S1_X", "S1_Y")
+    np.testing.assert_allclose(c.rotations[:, 0], t10, atol=1e-6)
+    np.testing.assert_allclose(c.rotations[:, 1], s1, atol=1e-6)
+    np.testing.assert_allclose(c.points[:, 1] - c.points[:, 0], 100.0 * t10[:, :, 0], atol=1e-3)
 
 
 @pytest.mark.parametrize("content", [
@@ -161,17 +104,43 @@ def test_corrupt_file_is_input_error(tmp_path, content):
 
 
 @pytest.mark.parametrize("kw", [{}, {"rotations": False}, {"markers": False}])
-@pytest.mark.parametrize("keep", [0.3, 0.6, 0.8])
-def test_truncated_file_is_input_error(tmp_path, kw, keep):
+@pytest.mark.parametrize("keep", [0.3, 0.47, 0.6, 0.8])
+def test_truncated_file_is_refused_or_read_as_its_whole_frames(tmp_path, kw, keep):
     """ezc3d aborts the process on a file cut inside its ROTATION section; the reader
-    must refuse truncated files before ezc3d sees them."""
+    must refuse truncated files before ezc3d sees them. A markers-only file that happens
+    to end on a frame boundary inside a 512-byte block is read as the frames it holds
+    (the rule that reads the Optotrak file), and then those frames are the originals."""
     time, t10, s1 = _recording()
     path = tmp_path / "t.c3d"
     write_c3d(path, time, t10, s1, **kw)
+    whole = read_c3d(path)
     data = path.read_bytes()
     path.write_bytes(data[:int(len(data) * keep)])
-    with pytest.raises(InputError):
-        read_c3d(path)
+    try:
+        c = read_c3d(path)
+    except InputError as exc:
+        assert "truncated" in str(exc)
+        return
+    assert kw == {"rotations": False} and c.frames.basis == "file length"
+    assert 0 < c.frames.frames < N and len(data[:int(len(data) * keep)]) % 512
+    np.testing.assert_array_equal(c.points, whole.points[:c.frames.frames])
+
+
+def test_cut_on_a_frame_boundary_inside_a_block_is_read_and_on_a_block_refused(tmp_path):
+    time, t10, s1 = _recording()
+    path = tmp_path / "t.c3d"
+    write_c3d(path, time, t10, s1, rotations=False)              # 6 markers: 96 bytes/frame
+    data = path.read_bytes()
+    start = 3 * 512                                               # POINT:DATA_START = 4
+    assert read_c3d(path).frames.frames == N
+    (tmp_path / "a.c3d").write_bytes(data[:start + 8 * 96])      # 2304 bytes: inside a block
+    assert read_c3d(tmp_path / "a.c3d").points.shape == (8, 6, 3)
+    (tmp_path / "b.c3d").write_bytes(data[:start + 16 * 96])     # 3072 bytes: 6 whole blocks
+    with pytest.raises(InputError, match="truncated"):
+        read_c3d(tmp_path / "b.c3d")
+    (tmp_path / "c.c3d").write_bytes(data[:start + 8 * 96 + 50])  # inside a frame
+    with pytest.raises(InputError, match="POINT:FRAMES declares 60 frames"):
+        read_c3d(tmp_path / "c.c3d")
 
 
 def test_missing_file_and_directory(tmp_path):
@@ -181,60 +150,57 @@ def test_missing_file_and_directory(tmp_path):
         read_c3d(tmp_path)
 
 
-@pytest.mark.parametrize("frame", [0, 17, N - 1])
-def test_nan_marker_frame_is_named(tmp_path, frame):
-    time, t10, s1 = _recording()
-    s1[frame] = np.nan
-    path = tmp_path / "t.c3d"
-    write_c3d(path, time, t10, s1, rotations=False)
-    with pytest.raises(InputError) as err:
+def test_optotrak_file_holds_29_frames_although_it_declares_1149():
+    """ezc3d's Optotrak test file: header frames 1-1149 and POINT:FRAMES 1149, but its
+    POINT data are exactly 29 whole frames long — it is read, not refused as truncated."""
+    path = DATA / "Optotrak.c3d"
+    head = path.read_bytes()[:512]
+    assert struct.unpack("<HH", head[6:10]) == (1, 1149)          # what the header says
+    c = read_c3d(path)
+    assert (c.frames.header_frames, c.frames.point_frames) == (1149, 1149)
+    assert c.frames.frames == 29 and c.frames.basis == "file length"
+    assert c.points.shape == (29, 54, 3) and c.rate == 30.0
+    assert c.point_labels[:2] == ("Marker_1", "Marker_2")
+    ref = ezc3d.c3d(str(path))["data"]["points"]                   # what ezc3d reads
+    np.testing.assert_array_equal(c.points, np.moveaxis(ref[:3], (0, 1, 2), (2, 1, 0)))
+
+
+def test_optotrak_file_cut_inside_a_frame_is_refused(tmp_path):
+    path = tmp_path / "cut.c3d"
+    path.write_bytes((DATA / "Optotrak.c3d").read_bytes()[:-100])
+    with pytest.raises(InputError, match="POINT:FRAMES declares 1149 frames.*truncated"):
         read_c3d(path)
-    assert err.value.where == f"frame {frame + 1}"
-    # O stays at the origin; X and Y are NaN: exactly those two are named as missing
-    assert "marker(s) S1_X, S1_Y missing" in err.value.problem
-    assert "T10" not in err.value.problem and "S1_O" not in err.value.problem
-    assert f"frame {frame + 1}" in str(err.value)
 
 
-def test_nan_rotation_frame_is_named(tmp_path):
-    time, t10, s1 = _recording()
-    t10[9, 1, 2] = np.nan
-    path = tmp_path / "t.c3d"
-    write_c3d(path, time, t10, s1, markers=False)
-    with pytest.raises(InputError) as err:
-        read_c3d(path)
-    assert err.value.where == "frame 10"
-    assert "T10" in err.value.problem
+def _frames_record(data: bytes) -> int:
+    """Byte offset of the int16 value of POINT:FRAMES in a file written by ezc3d."""
+    i = data.index(b"FRAMES")
+    assert data[i + 6 + 2] == 2 and data[i + 6 + 3] == 0            # int16, scalar
+    return i + 6 + 4
 
 
-def test_collinear_markers_are_refused(tmp_path):
-    time, t10, s1 = _recording()
-    t10[4, :, 1] = t10[4, :, 0]  # y marker on the x axis
-    path = tmp_path / "t.c3d"
-    write_c3d(path, time, t10, s1, rotations=False)
-    with pytest.raises(InputError, match="collinear") as err:
-        read_c3d(path)
-    assert err.value.where == "frame 5"
-
-
-@pytest.mark.parametrize("fs", [50.0, 120.0, 200.0])
-def test_wrong_rate_is_input_error(tmp_path, fs):
-    time, t10, s1 = _recording()
-    path = tmp_path / "t.c3d"
-    write_c3d(path, time, t10, s1)
-    assert read_c3d(path, fs=FS).attrs["sampling_rate_hz"] == FS
-    with pytest.raises(InputError, match=rf"100 Hz.*expected {fs:g} Hz"):
-        read_c3d(path, fs=fs)
-
-
-def test_file_rate_is_default_and_used_for_time(tmp_path):
-    n = 40
-    time = np.arange(n) / 60.0
-    t10 = Rotation.random(n, random_state=5).as_matrix()
-    write_c3d(tmp_path / "t.c3d", time, t10, t10)
-    ds = read_c3d(tmp_path / "t.c3d")
-    assert ds.attrs["sampling_rate_hz"] == pytest.approx(60.0)
-    np.testing.assert_allclose(ds["time"].values, time, atol=1e-9)
+@pytest.mark.parametrize("header, frames_param, basis", [
+    (1149, None, "POINT:FRAMES"),          # header wrong, POINT:FRAMES right
+    (None, 1149, "header"),                # POINT:FRAMES wrong, header right
+])
+def test_header_and_point_frames_disagree(tmp_path, header, frames_param, basis):
+    """The count that the file's length confirms is used, and exactly that many frames
+    are returned (ezc3d alone reads the padding of the last block as 3 more frames when
+    POINT:FRAMES is too large)."""
+    n = 29
+    rng = np.random.default_rng(1)
+    pts = rng.normal(0, 100, (3, 3, n))
+    ezc3d_file(tmp_path / "ok.c3d", points=pts, point_labels=["A", "B", "C"])
+    data = bytearray((tmp_path / "ok.c3d").read_bytes())
+    if header is not None:
+        data[8:10] = struct.pack("<H", header)
+    if frames_param is not None:
+        at = _frames_record(data)
+        data[at:at + 2] = struct.pack("<h", frames_param)
+    (tmp_path / "bad.c3d").write_bytes(bytes(data))
+    c = read_c3d(tmp_path / "bad.c3d")
+    assert c.frames.basis == basis and c.points.shape == (n, 3, 3)
+    np.testing.assert_allclose(c.points, np.moveaxis(pts, (0, 1, 2), (2, 1, 0)), rtol=1e-6)
 
 
 def test_write_is_atomic_and_validates(tmp_path):
@@ -267,12 +233,11 @@ def test_inconsistent_parameter_section_is_input_error(tmp_path):
     assert err.value.source == str(path)
 
 
-def test_package_entry_points_dispatch_to_c3d(tmp_path):
-    from trunkdyn.io import read_c3d as lazy_read_c3d, read_recording
+def test_package_entry_point_is_lazy(tmp_path):
+    from trunkdyn.io import read_c3d as lazy_read_c3d
 
     time, t10, s1 = _recording()
-    path = tmp_path / "trial.c3d"
-    write_c3d(path, time, t10, s1, synthetic=True)
-    for ds in (lazy_read_c3d(path, fs=FS), read_recording(path)):
-        assert ds.attrs["format"] == "C3D" and ds.attrs["synthetic"] == 1
-        np.testing.assert_allclose(ds["rotation"].sel(sensor="S1").values, s1, atol=1e-6)
+    write_c3d(tmp_path / "trial.c3d", time, t10, s1, synthetic=True)
+    c = lazy_read_c3d(tmp_path / "trial.c3d")
+    assert c.synthetic == 1
+    np.testing.assert_allclose(c.rotations[:, 1], s1, atol=1e-6)

@@ -100,10 +100,74 @@ def test_cycle_detection_finds_every_synthetic_cycle():
     assert abs(len(bounds) - p.duration_s / period) <= 1.0
 
 
-def test_select_cycles_needs_thirty():
-    with pytest.raises(InputError, match="found 29 complete movement cycles, need at least 30"):
-        kin.select_cycles(np.arange(30) * 190)
-    assert kin.select_cycles(np.arange(31) * 190) == (5 * 190, 25 * 190)
+def test_select_cycles_drops_fewer_in_a_short_trial_and_refuses_below_keep():
+    b = np.arange(40) * 190                       # 39 cycles: 5 + 20 + 5 fit
+    assert kin.select_cycles(b[:31]) == (5 * 190, 25 * 190, 5, 5)
+    # A paced minute at the 2-s metronome: 28 complete cycles; 4 dropped at each end.
+    assert kin.select_cycles(b[:29]) == (4 * 190, 24 * 190, 4, 4)
+    # 27: one more off the start than the end; 20: none dropped.
+    assert kin.select_cycles(b[:28])[2:] == (4, 3)
+    assert kin.select_cycles(b[:21]) == (0, 20 * 190, 0, 0)
+    with pytest.raises(InputError, match="found 19 complete movement cycles, need at least 20"):
+        kin.select_cycles(b[:20])
+    with pytest.raises(InputError, match="found 0 complete"):
+        kin.select_cycles(np.array([], dtype=int))
+
+
+@pytest.mark.parametrize("period", [0.53, 1.1, 1.87, 2.0, 3.2])
+def test_detect_period_finds_the_period_of_an_uneven_cycle(period):
+    """A flexion-like cycle (fast rise, slow return, a second harmonic, noise) at 100 Hz:
+    the detected period is the true one to 1 %, not a multiple or a half of it."""
+    fs = 100.0
+    t = np.arange(int(30 * period * fs)) / fs
+    rng = np.random.default_rng(4)
+    ph = 2 * np.pi * t / period + 0.05 * np.cumsum(rng.standard_normal(t.size)) / np.sqrt(fs)
+    f = 30 * (1 - np.cos(ph)) + 6 * np.sin(2 * ph + 0.4) + rng.normal(0, 0.5, t.size)
+    assert kin.detect_period(f, fs) == pytest.approx(period, rel=0.01)
+    bounds = kin.detect_cycles(f, fs, cycle_period_s=None)
+    assert abs(len(bounds) - 30) <= 1
+
+
+def test_detect_period_refuses_a_signal_without_repetition():
+    with pytest.raises(InputError, match="does not repeat|does not vary"):
+        kin.detect_period(np.linspace(0, 1, 500) ** 2, 100.0)
+    with pytest.raises(InputError, match="does not vary"):
+        kin.detect_period(np.zeros(100), 100.0)
+
+
+def test_paced_minute_of_28_cycles_is_analysed(tmp_path):
+    """A one-minute trial paced exactly at the 2-s metronome gives 28 complete cycles
+    (the first and last upright instants fall outside the minute): it is accepted with 4
+    cycles dropped at each end, and the period is detected as 2 s."""
+    from trunkdyn.synth.cohort import write_cohort
+
+    p = Synth(period_range_s=(2.0, 2.0), phase_sd=0.0)
+    write_cohort(tmp_path, p, subjects=[2], trials=[("before", "symmetric", "constrained", 1)])
+    from trunkdyn.segments import read_recording
+    pre = kin.preprocess(read_recording(tmp_path / "S02" / "before_symmetric_constrained_r1.exp"))
+    s = pre.summary()
+    assert s["cycles_detected"] == 28
+    assert s["cycle_period_s"] == pytest.approx(2.0, rel=0.01) and s["cycle_period_detected"]
+    assert (s["cycles_dropped_first"], s["cycles_dropped_last"]) == (4, 4)
+    assert s["cycles_kept"] == 20 and pre.x.size == 6000
+
+
+def test_trunk_angles_are_the_thorax_in_the_pelvis_frame():
+    """Pelvis tilted 20° forward and turned 30°, thorax a further 15° flexed: the angles
+    are (15, 0, 0) degrees whatever the pelvis does (no first-frame reference)."""
+    import xarray as xr
+    from scipy.spatial.transform import Rotation as R
+
+    n = 5
+    # trunk axes: x up, y anterior, z left; in a lab with X forward, Y left, Z up
+    base = np.array([[0, 1, 0], [0, 0, 1], [1, 0, 0]], float).T       # columns x, y, z
+    pelvis = R.from_euler("ZY", [30, 20], degrees=True).as_matrix() @ base
+    flex = R.from_rotvec(np.radians(15) * (pelvis @ [0, 0, 1])).as_matrix()
+    thorax = flex @ pelvis
+    rot = np.stack([np.repeat(thorax[None], n, 0), np.repeat(pelvis[None], n, 0)])
+    ds = xr.Dataset({"rotation": (("sensor", "time", "row", "col"), rot)},
+                    coords={"sensor": ["T10", "S1"], "time": np.arange(n) / 100.0})
+    np.testing.assert_allclose(np.degrees(kin.trunk_angles(ds)), [[15, 0, 0]] * n, atol=1e-9)
 
 
 def test_resample_span_keeps_ends_and_is_exact_for_cubics():

@@ -22,6 +22,8 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from .cli_recording import (ANGLES_HELP, add_neighbours_option, add_recording_options, args_angles,
+                            recording_kwargs, run_angles, trial_text)
 from .errors import InputError, TrunkdynError
 
 __all__ = ["main", "build_parser", "COMMANDS"]
@@ -72,7 +74,8 @@ def _config(args, fields: dict | None = None, changes: dict | None = None):
 _SERIES_FIELDS = {"dt": ("stability", "dt_s"), "dim": ("stability", "dim"),
                   "delay": ("stability", "delay_samples"),
                   "theiler": ("stability", "theiler_samples"),
-                  "horizon": ("stability", "horizon_s"), "fit": ("stability", "fit_s")}
+                  "horizon": ("stability", "horizon_s"), "fit": ("stability", "fit_s"),
+                  "neighbours": ("stability", "neighbours")}
 
 
 def _add_params(p, sections: str) -> None:
@@ -99,6 +102,7 @@ def _add_series_options(p: argparse.ArgumentParser, *, lyap: bool = True) -> Non
                        help=f"length of the divergence curve, s (default {_S.horizon_s:g}, Appendix B)")
         p.add_argument("--fit", type=float, nargs=2, metavar=("START", "END"), default=None,
                        help=f"least-squares fit window, s (default {_S.fit_s[0]:g} {_S.fit_s[1]:g}, Appendix B)")
+        add_neighbours_option(p)
     _add_params(p, "stability")
 
 
@@ -129,9 +133,10 @@ def _run_synth(args):
 
 
 def _args_trial(p):
-    p.add_argument("path")
+    p.add_argument("path", help=".exp sensor export or .c3d (sensors, segments or markers)")
     p.add_argument("--out", default=None, help="write the per-trial netCDF here")
     _add_series_options(p)
+    add_recording_options(p)
 
 
 def _run_trial(args):
@@ -139,17 +144,11 @@ def _run_trial(args):
     from .stages.trials import analyze_trial, trial_payload
 
     config = _config(args, _SERIES_FIELDS)
-    res = analyze_trial(args.path, config.preprocess, config.stability)
+    res = analyze_trial(args.path, config.preprocess, config.stability, **recording_kwargs(args))
     if args.out:
         write_netcdf(res, args.out)
     payload = trial_payload(res, config.stability)
-    label = " (SYNTHETIC)" if payload["synthetic"] else ""
-    text = (f"{payload['source']}{label}\n  cycles detected {payload['cycles_detected']}, "
-            f"kept {payload['kept_s'][0]:.2f}-{payload['kept_s'][1]:.2f} s\n"
-            f"  AMI delay {payload['delay']} samples, FNN dimension {payload['dimension']}\n"
-            f"  λmax {payload['lambda_max']:.4f} /s ({payload['lambda_per_cycle']:.4f} /cycle)"
-            f" at n={payload['dim_used']}, Td={payload['delay_used']} samples")
-    return payload, text
+    return payload, trial_text(payload)
 
 
 def _args_delay(p):
@@ -484,8 +483,9 @@ def _run_params(args):
 #: Every command: name → (help, options, run). ``run(args)`` returns (payload, text).
 COMMANDS = {
     "synth": ("write the SYNTHETIC cohort as sensor exports (+ truth.csv)", _args_synth, _run_synth),
-    "trial": ("one sensor file (.exp or .c3d) → preprocessing, delay, dimension, λmax",
+    "trial": ("one recording (.exp or .c3d) → preprocessing, delay, dimension, λmax",
               _args_trial, _run_trial),
+    "angles": (ANGLES_HELP, args_angles, lambda args: run_angles(args, _config(args))),
     "delay": ("AMI first-minimum delay of a series (CSV, '-' or .npy)", _args_delay, _run_delay),
     "dimension": ("FNN embedding dimension of a series (CSV, '-' or .npy)", _args_dimension,
                   _run_dimension),

@@ -6,7 +6,10 @@ Chapter 3 ("Analysis") and Appendix B of the dissertation:
    frame (:func:`lumbar_rotation`), decomposed into Euler angles (:func:`euler_angles`).
 2. 2nd-order, 10 Hz low-pass Butterworth filter, zero phase (:func:`lowpass`).
 3. Cycle detection, dropping the first and last five cycles and keeping 20
-   (:func:`detect_cycles`, :func:`select_cycles`).
+   (:func:`detect_cycles`, :func:`select_cycles`). The period that spaces the detected
+   cycles is the metronome's when given (``cycle_period_s``) and otherwise detected from
+   the flexion angle (:func:`detect_period`); a trial with fewer than 5 + 20 + 5 cycles
+   but at least 20 has fewer dropped at its ends, symmetrically, and says so.
 4. Resampling of those 20 cycles to 6000 samples, uniformly over their span
    (:func:`resample_span`) and the Euclidean norm of the three angles (:func:`angle_norm`).
 
@@ -38,6 +41,7 @@ the two differ by up to a few degrees. ``angles="appendix_b"`` reproduces it.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import xarray as xr
@@ -50,8 +54,8 @@ from .errors import InputError
 __all__ = [
     "CYCLE_TOLERANCE",
     "orthonormalize", "lumbar_rotation", "sensor_rotation", "euler_angles", "lumbar_angles",
-    "lowpass", "detect_cycles", "select_cycles", "resample_span", "angle_norm",
-    "Preprocessed", "preprocess",
+    "trunk_angles", "lowpass", "detect_period", "detect_cycles", "CycleSelection",
+    "select_cycles", "resample_span", "angle_norm", "Preprocessed", "preprocess",
 ]
 
 #: Defaults of the preprocessing: the study's ``preprocess`` section
@@ -115,6 +119,22 @@ def lumbar_angles(ds: xr.Dataset, *, angles: str = _P.angles) -> np.ndarray:
     raise InputError(f"unknown angle method {angles!r}; use 'relative' or 'appendix_b'")
 
 
+def trunk_angles(ds: xr.Dataset) -> np.ndarray:
+    """Angles (time, 3) in rad of the thorax (sensor ``T10``) relative to the pelvis
+    (``S1``): the Z-Y'-X'' angles of ``M_S1ᵀ M_T10``, not referenced to the first frame.
+
+    For the anatomical frames of :mod:`trunkdyn.segments` (x up, y anterior, z left) these
+    are flexion (forward positive), lateral bend (to the right positive) and axial
+    rotation (to the left positive). Vicon's Plug-in Gait ``SpineAngles`` decompose the
+    inverse rotation (the pelvis in the thorax frame) in the same order, so their flexion
+    differs from this one by a term of second order in the bend and the rotation
+    (0.2° RMS on the walking trials of ``tests/data``).
+    """
+    t10 = orthonormalize(ds["rotation"].sel(sensor="T10").values)
+    s1 = orthonormalize(ds["rotation"].sel(sensor="S1").values)
+    return euler_angles(np.einsum("tji,tjk->tik", s1, t10))
+
+
 def lowpass(x: np.ndarray, fs_hz: float, *, cutoff_hz: float = _P.cutoff_hz,
             order: int = _P.order, axis: int = 0) -> np.ndarray:
     """Zero-phase Butterworth low-pass (``scipy.signal.butter`` + ``filtfilt``), as Appendix B.
@@ -137,13 +157,53 @@ def lowpass(x: np.ndarray, fs_hz: float, *, cutoff_hz: float = _P.cutoff_hz,
     return signal.filtfilt(b, a, x, axis=axis)
 
 
+def detect_period(flexion: np.ndarray, fs_hz: float) -> float:
+    """Period (s) of the movement: the lag of the autocorrelation's main peak.
+
+    The autocorrelation of the mean-removed flexion angle is computed (FFT); its peak is
+    the first local maximum after the first zero crossing whose height is at least 80 % of
+    the highest local maximum there (so a multiple of the period, or a weak shoulder, is
+    not taken), refined by a parabola through its three samples.
+
+    Raises
+    ------
+    InputError
+        The angle does not vary, or its autocorrelation has no peak (no repeated movement).
+    """
+    f = np.asarray(flexion, float)
+    f = f - f.mean()
+    n = f.size
+    if n < 4 or not np.isfinite(f).all() or not np.any(f):
+        raise InputError("the flexion angle does not vary: no movement cycles to detect")
+    spec = np.fft.rfft(f, 2 * n)
+    r = np.fft.irfft(spec * np.conj(spec))[: n // 2 + 1]
+    r = r / r[0]
+    below = np.flatnonzero(r < 0)
+    if not below.size:
+        raise InputError("the flexion angle does not repeat (its autocorrelation never "
+                         "falls below zero): no movement cycles to detect")
+    start = int(below[0])
+    peaks, _ = signal.find_peaks(r[start:])
+    peaks = peaks + start
+    peaks = peaks[r[peaks] > 0]
+    if not peaks.size:
+        raise InputError("the flexion angle does not repeat (its autocorrelation has no "
+                         "peak): no movement cycles to detect")
+    k = int(peaks[np.flatnonzero(r[peaks] >= 0.8 * r[peaks].max())[0]])
+    a, b, c = r[k - 1], r[k], r[k + 1] if k + 1 < r.size else r[k]
+    shift = 0.5 * (a - c) / (a - 2 * b + c) if (a - 2 * b + c) < 0 else 0.0
+    return float((k + shift) / fs_hz)
+
+
 def detect_cycles(flexion: np.ndarray, fs_hz: float, *,
-                  cycle_period_s: float = _P.cycle_period_s) -> np.ndarray:
+                  cycle_period_s: float | None = _P.cycle_period_s) -> np.ndarray:
     """Sample indices of the upright instants (flexion minima) that bound each cycle.
 
     Replaces Appendix B's manual ``ginput`` picking of minima. A minimum must be at least
-    half a metronome period from the next and have a prominence of at least a third of the
-    signal's 5-95 % range, so that wobbles at the turning points are not counted.
+    half a cycle period from the next and have a prominence of at least a third of the
+    signal's 5-95 % range, so that wobbles at the turning points are not counted. The
+    period is ``cycle_period_s`` (the dissertation's metronome: 2 s) or, when None,
+    detected from the angle itself (:func:`detect_period`).
 
     Returns
     -------
@@ -154,22 +214,49 @@ def detect_cycles(flexion: np.ndarray, fs_hz: float, *,
     span = np.percentile(f, 95) - np.percentile(f, 5)
     if not np.isfinite(span) or span <= 0:
         raise InputError("the flexion angle does not vary: no movement cycles to detect")
-    minima, _ = signal.find_peaks(-f, distance=max(1, int(0.5 * cycle_period_s * fs_hz)),
+    period = detect_period(f, fs_hz) if cycle_period_s is None else float(cycle_period_s)
+    minima, _ = signal.find_peaks(-f, distance=max(1, int(0.5 * period * fs_hz)),
                                   prominence=span / 3.0)
     return minima
 
 
+class CycleSelection(NamedTuple):
+    """The kept cycles: first and last sample, and the cycles dropped at each end."""
+
+    start: int
+    stop: int
+    dropped_first: int
+    dropped_last: int
+
+
 def select_cycles(bounds: np.ndarray, *, drop_first: int = _P.drop_first,
                   keep: int = _P.keep, drop_last: int = _P.drop_last,
-                  source: str | None = None) -> tuple[int, int]:
-    """First and last sample of the kept cycles (Chapter 3: drop 5, keep 20, drop 5)."""
-    n_cycles = len(bounds) - 1
-    need = drop_first + keep + drop_last
-    if n_cycles < need:
+                  source: str | None = None) -> CycleSelection:
+    """The ``keep`` cycles after ``drop_first`` (Chapter 3: drop 5, keep 20, drop 5).
+
+    A trial with fewer than ``drop_first + keep + drop_last`` cycles but at least ``keep``
+    drops fewer at its ends, taking one cycle at a time off the larger of the two drops
+    (off the end's when they are equal, since the first cycles carry the start-up), so a
+    paced minute of 28 cycles keeps cycles 5-24 (4 and 4 dropped).
+
+    Raises
+    ------
+    InputError
+        Fewer than ``keep`` complete cycles.
+    """
+    n_cycles = max(len(bounds) - 1, 0)
+    if n_cycles < keep:
         raise InputError(
-            f"found {max(n_cycles, 0)} complete movement cycles, need at least {need} "
-            f"(drop {drop_first} + keep {keep} + drop {drop_last})", source=source)
-    return int(bounds[drop_first]), int(bounds[drop_first + keep])
+            f"found {n_cycles} complete movement cycles, need at least {keep} (preprocess.keep;"
+            f" {drop_first} + {keep} + {drop_last} with the cycles dropped at the ends)",
+            source=source)
+    first, last = drop_first, drop_last
+    while first + keep + last > n_cycles:
+        if last >= first:
+            last -= 1
+        else:
+            first -= 1
+    return CycleSelection(int(bounds[first]), int(bounds[first + keep]), first, last)
 
 
 def resample_span(y: np.ndarray, start: int, stop: int, n_samples: int = _P.n_samples
@@ -215,6 +302,12 @@ class Preprocessed:
         Indices of detected cycles whose duration is outside ``CYCLE_TOLERANCE``.
     keep : int
         Number of cycles kept.
+    cycle_period_s : float
+        Period that spaced the cycle detection, s: given, or detected.
+    period_detected : bool
+        Whether ``cycle_period_s`` was detected from the data.
+    dropped : tuple of int
+        Cycles dropped at the start and at the end (fewer than configured in a short trial).
     """
 
     x: np.ndarray
@@ -226,6 +319,9 @@ class Preprocessed:
     cycle_durations: np.ndarray
     outside_tolerance: list = field(default_factory=list)
     keep: int = _P.keep
+    cycle_period_s: float = float("nan")
+    period_detected: bool = True
+    dropped: tuple = (_P.drop_first, _P.drop_last)
 
     def summary(self) -> dict:
         """JSON-ready summary of the preprocessing."""
@@ -238,32 +334,57 @@ class Preprocessed:
             "cycles_outside_tolerance": [int(k) for k in self.outside_tolerance],
             "max_flexion_deg": float(np.degrees(self.angles[:, 0].max())),
             "samples": int(self.x.size),
+            "cycle_period_s": float(self.cycle_period_s),
+            "cycle_period_detected": bool(self.period_detected),
+            "cycles_dropped_first": int(self.dropped[0]),
+            "cycles_dropped_last": int(self.dropped[1]),
         }
 
 
 def preprocess(ds: xr.Dataset, *, angles: str = _P.angles, cutoff_hz: float = _P.cutoff_hz,
                order: int = _P.order, drop_first: int = _P.drop_first, keep: int = _P.keep,
                drop_last: int = _P.drop_last, n_samples: int = _P.n_samples,
-               cycle_period_s: float = _P.cycle_period_s,
+               cycle_period_s: float | None = _P.cycle_period_s,
                tolerance: float = CYCLE_TOLERANCE) -> Preprocessed:
-    """Run the Chapter 3 preprocessing on a recording from :mod:`trunkdyn.io`.
+    """Run the Chapter 3 preprocessing on a recording (:func:`trunkdyn.segments.read_recording`).
 
-    Angles (``angles``) → low-pass (``cutoff_hz``, ``order``) → cycles (drop/keep, detected
-    with the metronome period ``cycle_period_s``) → resample (``n_samples``) → norm. The
-    keyword arguments are the fields of :class:`trunkdyn.config.Preprocess` (and default to
-    them, the dissertation's values): ``config.preprocess.feed(preprocess, ds)``.
+    Angles (``angles``) → low-pass (``cutoff_hz``, ``order``) → cycles (drop/keep, spaced
+    by the period ``cycle_period_s``, or the detected one when None) → resample
+    (``n_samples``) → norm. The keyword arguments are the fields of
+    :class:`trunkdyn.config.Preprocess` (and default to them, the dissertation's values):
+    ``config.preprocess.feed(preprocess, ds)``.
+
+    Raises
+    ------
+    InputError
+        A sampling rate that is missing or not above twice the cut-off, no repeated
+        movement, or fewer than ``keep`` cycles.
     """
-    fs = float(ds.attrs.get("sampling_rate_hz", 100.0))
     source = ds.attrs.get("source")
+    fs = ds.attrs.get("sampling_rate_hz")
+    if fs is None or not np.isfinite(float(fs)) or float(fs) <= 0:
+        raise InputError("the recording has no sampling rate (give it: --fs HZ)", source=source)
+    fs = float(fs)
+    if fs <= 2 * cutoff_hz:
+        raise InputError(f"sampling rate {fs:g} Hz is not above twice the low-pass cut-off "
+                         f"({cutoff_hz:g} Hz, preprocess.cutoff_hz): the filter needs a rate "
+                         f"above {2 * cutoff_hz:g} Hz, or a lower cut-off", source=source)
     time = ds["time"].values
     filtered = lowpass(lumbar_angles(ds, angles=angles), fs, cutoff_hz=cutoff_hz, order=order)
-    bounds = detect_cycles(filtered[:, 0], fs, cycle_period_s=cycle_period_s)
-    start, stop = select_cycles(bounds, drop_first=drop_first, keep=keep,
-                                drop_last=drop_last, source=source)
+    try:
+        period = (detect_period(filtered[:, 0], fs) if cycle_period_s is None
+                  else float(cycle_period_s))
+        bounds = detect_cycles(filtered[:, 0], fs, cycle_period_s=period)
+    except InputError as exc:
+        raise InputError(exc.problem, source=exc.source or source) from None
+    sel = select_cycles(bounds, drop_first=drop_first, keep=keep, drop_last=drop_last,
+                        source=source)
     durations = np.diff(time[bounds]) if len(bounds) > 1 else np.array([])
     med = np.median(durations) if durations.size else np.nan
     outside = [int(k) for k in np.flatnonzero(np.abs(durations - med) > tolerance * med)]
-    x = angle_norm(resample_span(filtered, start, stop, n_samples))
-    return Preprocessed(x=x, span_s=float(time[stop] - time[start]), angles=filtered, time=time,
-                        bounds=bounds, kept=(start, stop), cycle_durations=durations,
-                        outside_tolerance=outside, keep=keep)
+    x = angle_norm(resample_span(filtered, sel.start, sel.stop, n_samples))
+    return Preprocessed(x=x, span_s=float(time[sel.stop] - time[sel.start]), angles=filtered,
+                        time=time, bounds=bounds, kept=(sel.start, sel.stop),
+                        cycle_durations=durations, outside_tolerance=outside, keep=keep,
+                        cycle_period_s=period, period_detected=cycle_period_s is None,
+                        dropped=(sel.dropped_first, sel.dropped_last))

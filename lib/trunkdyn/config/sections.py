@@ -69,9 +69,14 @@ class Preprocess(Section):
     keep: PositiveInt = Field(20, description='cycles analysed (Ch. 3: "6000 data points per 20 movement cycles")')
     drop_last: NonNegativeInt = Field(5, description="cycles removed at the end (Ch. 3)")
     n_samples: Annotated[int, Field(ge=4)] = Field(6000, description="samples of the kept cycles after resampling (Ch. 3, Appendix B)")
-    cycle_period_s: PositiveFloat = Field(2.0, description="s, metronome period for cycle detection (Ch. 3: 30 cycles per minute)")
+    cycle_period_s: Optional[PositiveFloat] = Field(
+        None, description="s, cycle period for cycle detection; null = detected from the flexion "
+                          "angle (autocorrelation); the dissertation's metronome: 2.0 (Ch. 3: 30 cycles per minute)")
     angles: Literal["relative", "appendix_b"] = Field(
         "relative", description="relative (T10 in S1 frame) | appendix_b (difference of Euler angles)")
+    max_gap_s: NonNegativeFloat = Field(
+        0.1, description="s, longest gap (missing frames x sampling interval) filled by a cubic "
+                         "spline in C3D marker trajectories or segment angles (trunkdyn choice)")
 
 
 class AMI(Section):

@@ -28,7 +28,7 @@ import xarray as xr
 
 from ..errors import InputError
 from .atomic import atomic_path
-from .validate import ORTHONORMAL_TOL, read_text_file, sensor_dataset
+from .validate import ORTHONORMAL_TOL, RATE_TOL, read_text_file, sensor_dataset
 
 __all__ = ["HEADER_LINES", "N_COLUMNS", "FS_HZ", "read_sensor_export", "write_sensor_export"]
 
@@ -65,6 +65,19 @@ def _diagnose(lines: list[str], source: str) -> None:
                                  source=source, where=_line(k))
 
 
+def _check_assumed_rate(time: np.ndarray, fs: float, source: str) -> None:
+    """Without a rate in the header or from the caller, 100 Hz is assumed: say so, and how
+    to give the rate, when the time column disagrees."""
+    step = np.diff(time)
+    if step.size and np.all(np.isfinite(step)) and np.median(step) > 0:
+        rate = 1.0 / float(np.median(step))
+        if abs(rate - fs) > RATE_TOL * fs:
+            raise InputError(
+                f"the time column is sampled at {rate:.4g} Hz, but the header has no "
+                f"sampling_rate_hz line and {fs:g} Hz (Chapter 3) is assumed; give the "
+                f"rate (trunkdyn trial --fs {rate:.4g})", source=source)
+
+
 def read_sensor_export(path: str | os.PathLike, *, fs: float | None = None,
                        tol: float = ORTHONORMAL_TOL) -> xr.Dataset:
     """Read and validate one sensor export file.
@@ -75,7 +88,8 @@ def read_sensor_export(path: str | os.PathLike, *, fs: float | None = None,
         The ``.exp``/text file.
     fs : float, optional
         Expected sampling rate, Hz. Default: the header's ``sampling_rate_hz`` if it has
-        one, else 100 Hz (Chapter 3).
+        one, else 100 Hz (Chapter 3); a file without the header line whose time column
+        says otherwise is refused with the rate to give.
     tol : float
         Orthonormality tolerance of each rotation matrix, see
         :data:`trunkdyn.io.validate.ORTHONORMAL_TOL`.
@@ -123,6 +137,8 @@ def read_sensor_export(path: str | os.PathLike, *, fs: float | None = None,
             fs = float(attrs.get("sampling_rate_hz", FS_HZ))
         except ValueError:
             raise InputError("header sampling_rate_hz is not a number", source=source) from None
+        if "sampling_rate_hz" not in attrs:
+            _check_assumed_rate(values[:, 0], fs, source)
     nframes = values.shape[0]
     t10 = values[:, 1:10].reshape(nframes, 3, 3)
     s1 = values[:, 10:19].reshape(nframes, 3, 3)

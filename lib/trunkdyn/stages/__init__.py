@@ -12,6 +12,7 @@ module              stage (``dvc.yaml``)                    command
 ``synth``           synth                                   ``trunkdyn synth``
 ``trials``          trials@<subject>-<condition>            ``trunkdyn trials``/``trial``
 ``cohort``          (not a stage: a whole directory)        ``trunkdyn cohort``
+``angles``          (not a stage: one recording's angles)   ``trunkdyn angles``
 ``aggregate``       aggregate                               ``trunkdyn aggregate``
 ``stats``           stats_synthetic, stats_published        ``trunkdyn stats``/``anova``
 ``sensitivity``     sensitivity                             ``trunkdyn sensitivity``

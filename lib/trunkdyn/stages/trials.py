@@ -16,7 +16,8 @@ from .. import kinematics as kin
 from .. import stability as st
 from ..config import DEFAULTS, Config, Preprocess, Stability
 from ..errors import InputError
-from ..io import read_recording, write_netcdf
+from ..io import write_netcdf
+from ..segments import read_recording
 
 __all__ = ["analyze_recording", "analyze_trial", "trials", "trial_payload"]
 
@@ -72,23 +73,39 @@ def analyze_recording(ds, preprocess: Preprocess = DEFAULTS.preprocess,
         "dt_s": float(stability.dt_s),
         "fit_start_s": float(stability.fit_s[0]), "fit_end_s": float(stability.fit_s[1]),
         "kept_start_s": summary["kept_start_s"], "kept_end_s": summary["kept_end_s"],
+        "cycles_kept": summary["cycles_kept"],
         "cycles_outside_tolerance": json.dumps(summary["cycles_outside_tolerance"]),
+        "cycle_period_s": summary["cycle_period_s"],
+        "cycle_period_detected": int(summary["cycle_period_detected"]),
+        "cycles_dropped_first": summary["cycles_dropped_first"],
+        "cycles_dropped_last": summary["cycles_dropped_last"],
+        "neighbours": lyap.neighbours, "horizon_s": float(stability.horizon_s),
         "max_flexion_deg": summary["max_flexion_deg"],
         "delay_criterion": delay.criterion, "dimension_criterion": dim.criterion,
         "trunkdyn_version": __version__,
     })
     if out.attrs["synthetic"]:
         out.attrs["note"] = "SYNTHETIC DATA: computed from a trunkdyn.synth trial"
-    for key in ("subject", "condition", "lambda_true_per_s"):
+    for key in ("subject", "condition", "lambda_true_per_s") + RECORDING_ATTRS:
         if key in ds.attrs:
             out.attrs[key] = ds.attrs[key]
     return out
 
 
+#: Attributes of a C3D recording (:mod:`trunkdyn.segments.recording`) kept in the result.
+RECORDING_ATTRS = ("format", "c3d_content", "thorax_definition", "pelvis_definition",
+                   "labels_used", "frames_trimmed_start", "frames_trimmed_end", "gaps_filled",
+                   "gap_frames", "sampling_rate_hz")
+
+
 def analyze_trial(path, preprocess: Preprocess = DEFAULTS.preprocess,
-                  stability: Stability = DEFAULTS.stability):
-    """:func:`analyze_recording` of a file (sensor export or C3D)."""
-    return analyze_recording(read_recording(path), preprocess, stability)
+                  stability: Stability = DEFAULTS.stability, *, markers=None,
+                  fs: float | None = None):
+    """:func:`analyze_recording` of a file: a sensor export or a C3D file
+    (:func:`trunkdyn.segments.read_recording`; ``markers`` a marker map for C3D, ``fs`` the
+    rate of a file that gives none)."""
+    ds = read_recording(path, markers=markers, fs=fs, max_gap_s=preprocess.max_gap_s)
+    return analyze_recording(ds, preprocess, stability)
 
 
 def trial_payload(res, stability: Stability) -> dict:
@@ -103,8 +120,21 @@ def trial_payload(res, stability: Stability) -> dict:
         "lambda_max": float(res["lambda_max"]),
         "lambda_per_cycle": float(res["lambda_per_cycle"]),
         "dim_used": stability.dim, "delay_used": stability.delay_samples,
-        "theiler": res.attrs["theiler_samples"],
+        "theiler": res.attrs["theiler_samples"], "neighbours": res.attrs["neighbours"],
+        "horizon_s": res.attrs["horizon_s"], "fit_s": [res.attrs["fit_start_s"], res.attrs["fit_end_s"]],
+        "cycle_period_s": res.attrs["cycle_period_s"],
+        "cycle_period_detected": bool(res.attrs["cycle_period_detected"]),
+        "cycles_kept": int(res.attrs.get("cycles_kept", 0)),
+        "cycles_dropped": [res.attrs["cycles_dropped_first"], res.attrs["cycles_dropped_last"]],
+        "recording": {k: _json_attr(res.attrs[k]) for k in RECORDING_ATTRS if k in res.attrs},
     }
+
+
+def _json_attr(value):
+    """An attribute for JSON: the JSON-encoded ones decoded, numbers as numbers."""
+    if isinstance(value, str) and value[:1] in "[{":
+        return json.loads(value)
+    return value.item() if hasattr(value, "item") else value
 
 
 def _labelled_trial(path, preprocess: Preprocess, stability: Stability, subject: str):
