@@ -58,6 +58,9 @@ sensitivity:
   delays_samples: [10, 20, 30, 40, 60, 100] # samples at 1/150 s = 67-667 ms (Ch. 3: 30 = 200 ms)
   fit_start_ms: [0, 250, 500] # ms, fit window start, with the default end
   fit_end_ms: [500, 1000, 1500, 2000, 3000] # ms, fit window end, with the default start (<= horizon)
+  # s, horizon of the divergence curve, with the default n, Td and fit (>= its end)
+  horizons_s: [1.5, 2.0, 4.0, 6.0]
+  neighbour_pools: [all, followable] # stability.neighbours compared at every horizon
   grid: true               # also every dims x delays_samples pair (default fit)
 
 # SYNTHETIC cohort model (lib/trunkdyn/synth/cohort.py documents every term).

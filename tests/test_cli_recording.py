@@ -27,7 +27,7 @@ WALKING = {
     "preprocess": {"keep": 5, "n_samples": 500},
     "stability": {"dt_s": 0.00528, "dim": 5, "delay_samples": 25, "horizon_s": 0.5,
                   "fit_s": [0.0, 0.25], "cycle_period_s": 0.528},
-    "sensitivity": {"fit_start_ms": [0], "fit_end_ms": [250]},
+    "sensitivity": {"fit_start_ms": [0], "fit_end_ms": [250], "horizons_s": [0.5]},
 }
 
 

@@ -105,6 +105,10 @@ def test_bound_lists_are_the_twelve_of_appendix_b():
      "parameter 'preprocess.cycle_period_s' must be greater than 0, got 0"),
     (r"^  neighbours:", "  neighbours: some\n",
      "parameter 'stability.neighbours' must be one of all, followable, got 'some'"),
+    (r"^  horizons_s:", "  horizons_s: [1.0, 4.0]\n",
+     "parameter 'sensitivity.horizons_s': 1 s ends before the default fit window"),
+    (r"^  neighbour_pools:", "  neighbour_pools: [all, nearest]\n",
+     "parameter 'sensitivity.neighbour_pools' (item 2) must be one of all, followable"),
 ])
 def test_bad_value_names_key_and_line(tmp_path, old, new, message):
     path, line = _edited(tmp_path, old, new)

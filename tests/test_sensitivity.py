@@ -20,7 +20,8 @@ from trunkdyn.synth import write_cohort
 
 # A small grid: 4 settings, 3 (n, Td) pairs.
 GRID = {"dims": [4, 6], "delays_samples": [20, 30], "fit_start_ms": [0],
-        "fit_end_ms": [1000, 1500], "grid": False}
+        "fit_end_ms": [1000, 1500], "horizons_s": [4.0], "neighbour_pools": ["all"],
+        "grid": False}
 GRID_CONFIG = DEFAULTS.updated({"sensitivity": GRID}).sensitivity
 
 
@@ -53,12 +54,16 @@ def results(cohorts):
 
 def test_settings_default_first_and_unique():
     s = sens.settings(GRID_CONFIG, DEFAULTS.stability)
-    assert s[0] == sens.Setting(6, 30, 0.0, 1.5)
+    assert s[0] == sens.Setting(6, 30, 0.0, 1.5, 4.0, "all")
     assert len(s) == len(set(s)) == 4
     full = sens.settings(DEFAULTS.sensitivity, DEFAULTS.stability)
     assert full[0] == s[0]
-    # one-at-a-time (6 + 6 + 3 + 5, the default counted once) and the 6 x 6 grid
-    assert len(full) == 1 + 5 + 5 + 2 + 4 + (36 - 11)
+    # one-at-a-time (6 + 6 + 3 + 5, 4 horizons x 2 pools; the default counted once) and
+    # the 6 x 6 grid
+    assert len(full) == 1 + 5 + 5 + 2 + 4 + (8 - 1) + (36 - 11)
+    horizons = [x for x in full if (x.dim, x.delay, x.fit_start_s, x.fit_end_s) == (6, 30, 0, 1.5)]
+    assert sorted((x.neighbours, x.horizon_s) for x in horizons) == [
+        (nb, h) for nb in ("all", "followable") for h in (1.5, 2.0, 4.0, 6.0)]
 
 
 def test_default_setting_reproduces_the_pipeline(results, cohorts):
@@ -75,7 +80,9 @@ def test_default_setting_reproduces_the_pipeline(results, cohorts):
         s = ds.sel(setting=k)
         ref = st.max_lyapunov(one["x"], dt_s=one["dt"], dim=int(s["dim"]),
                               delay_samples=int(s["delay_samples"]), theiler_samples=one["theiler"],
-                              fit_s=(float(s["fit_start_s"]), float(s["fit_end_s"])))
+                              fit_s=(float(s["fit_start_s"]), float(s["fit_end_s"])),
+                              horizon_s=float(s["horizon_s"]),
+                              neighbours=str(s["neighbours"].values))
         assert float(ds["lambda_max"].sel(setting=k, **sel)) == ref.lambda_max
 
 
@@ -125,6 +132,27 @@ def test_bad_grid_from_params_yaml(tmp_path):
     with pytest.raises(InputError, match=r"sensitivity\.fit_end_ms"):
         sensitivity_stage(tmp_path / "none", tmp_path / "o.nc", None, load_config(path))
     assert not (tmp_path / "o.nc").exists()
+
+
+def test_horizon_moves_lambda_only_with_the_followable_pool(cohorts):
+    """Horizons 1.5-6 s at the default fit window (the settings the stage adds): with every
+    vector as a neighbour λmax of a trial is the same at every horizon (≤ 1e-9 relative);
+    with the followable vectors only (the former default, nolds' pool) it moves."""
+    grid = DEFAULTS.updated({"sensitivity": {**GRID, "dims": [6], "delays_samples": [30],
+                                             "fit_end_ms": [1500],
+                                             "horizons_s": [1.5, 2.0, 4.0, 6.0],
+                                             "neighbour_pools": ["all", "followable"]}})
+    settings = sens.settings(grid.sensitivity, grid.stability)
+    assert [(s.neighbours, s.horizon_s) for s in settings] == [
+        ("all", 4.0), ("all", 1.5), ("all", 2.0), ("all", 6.0),
+        ("followable", 1.5), ("followable", 2.0), ("followable", 4.0), ("followable", 6.0)]
+    for trial in sens.read_trials(cohorts[0.6])[:3]:
+        lam = sens.trial_lambdas(trial["x"], settings, theiler_samples=trial["theiler"],
+                                 dt_s=trial["dt"])
+        every, followable = lam[:4], lam[4:]
+        assert np.abs(every - every[0]).max() <= 1e-9 * abs(every[0]), every
+        assert np.abs(followable - followable[2]).max() > 1e-3 * abs(followable[2]), followable
+        assert lam[0] == trial["stored_lambda_max"]          # the pipeline's default
 
 
 def test_one_at_a_time_and_tables(results):

@@ -5,8 +5,11 @@ and Td = 200 ms, although "small variations in embedding dimension, n, and time 
 T_d, were observed in each trial"; its Discussion (limitations paragraph) proposes that
 "treating these parameters as trial-dependent co-factors may provide further information
 content when assessing dynamic stability using λMax". This module asks the simpler
-question that comes first: does the fatigue effect on λmax survive other choices of n, Td
-and of the least-squares fit window of the divergence curve (Appendix B: 0-1.5 s)?
+question that comes first: does the fatigue effect on λmax survive other choices of n, Td,
+of the least-squares fit window of the divergence curve (Appendix B: 0-1.5 s), of the
+curve's horizon (Appendix B: 4 s) and of the pool of nearest neighbours (every delay
+vector, Rosenstein et al. 1993, or only those followable for the whole horizon, as nolds
+and neurokit2 do)?
 
 For every trial the preprocessed series x(t) stored by the pipeline (``results/trials/
 <subject>/<trial>.nc``, variable ``x``, with the trial's Theiler window in its attributes)
@@ -17,11 +20,17 @@ is re-analysed:
   ``sensitivity.delays_samples``, each fit window start of ``sensitivity.fit_start_ms``
   (ending at the default end) and each end of ``sensitivity.fit_end_ms`` (starting at the
   default start);
+- each horizon of ``sensitivity.horizons_s`` with each neighbour pool of
+  ``sensitivity.neighbour_pools`` (the default n, Td and fit window): with every vector
+  (``all``) λmax at a fixed fit window does not depend on the horizon, which only sets how
+  far the curve is drawn; with the followable vectors only it does, since a longer
+  horizon leaves fewer vectors to search;
 - optionally (``sensitivity.grid``) every n × Td combination at the default fit window.
 
-Each distinct (n, Td) is embedded and its divergence curve computed once
-(:func:`trunkdyn.stability.max_lyapunov`, the function the pipeline runs); the fit windows
-are slopes of that curve. For every setting the repeated-measures ANOVA of
+Each distinct (n, Td, horizon, pool) is embedded and its divergence curve computed once
+(:func:`trunkdyn.stability.max_lyapunov`, the function the pipeline runs, each curve with
+its own horizon); the fit windows are slopes of that curve. For every setting the
+repeated-measures ANOVA of
 :func:`trunkdyn.stats.rm_anova` (fatigue × task × pelvis, replicates averaged) is computed;
 the fatigue effect *survives* a setting when its p < α (0.05, Chapter 3) and λmax is
 larger after fatigue than before (the published direction).
@@ -55,48 +64,56 @@ _DIMS = ("subject", "fatigue", "task", "pelvis", "replicate")
 
 @dataclass(frozen=True, order=True)
 class Setting:
-    """One choice of embedding dimension, delay (samples) and fit window (s)."""
+    """One choice of embedding dimension, delay (samples), fit window (s), horizon (s)
+    and neighbour pool."""
 
     dim: int
     delay: int
     fit_start_s: float
     fit_end_s: float
+    horizon_s: float = 4.0
+    neighbours: str = "all"
 
     @property
     def label(self) -> str:
         return (f"n={self.dim} Td={self.delay} fit={self.fit_start_s:g}-"
-                f"{self.fit_end_s:g} s")
+                f"{self.fit_end_s:g} s h={self.horizon_s:g} s {self.neighbours}")
 
 
 def settings(section: Sensitivity, stability: Stability) -> list[Setting]:
-    """The settings to examine, the default (``stability``'s n, Td and fit window) first,
-    each once, in the order of the lists of ``section``. Both sections are checked
-    against each other by :class:`trunkdyn.config.Config`."""
+    """The settings to examine, the default (``stability``'s n, Td, fit window, horizon
+    and neighbours) first, each once, in the order of the lists of ``section``. Both
+    sections are checked against each other by :class:`trunkdyn.config.Config`."""
     n0, td0 = stability.dim, stability.delay_samples
     f0, f1 = stability.fit_s
-    out = [Setting(n0, td0, f0, f1)]
-    out += [Setting(n, td0, f0, f1) for n in section.dims]
-    out += [Setting(n0, td, f0, f1) for td in section.delays_samples]
-    out += [Setting(n0, td0, ms / 1000, f1) for ms in section.fit_start_ms]
-    out += [Setting(n0, td0, f0, ms / 1000) for ms in section.fit_end_ms]
+    h0, nb0 = stability.horizon_s, stability.neighbours
+    out = [Setting(n0, td0, f0, f1, h0, nb0)]
+    out += [Setting(n, td0, f0, f1, h0, nb0) for n in section.dims]
+    out += [Setting(n0, td, f0, f1, h0, nb0) for td in section.delays_samples]
+    out += [Setting(n0, td0, ms / 1000, f1, h0, nb0) for ms in section.fit_start_ms]
+    out += [Setting(n0, td0, f0, ms / 1000, h0, nb0) for ms in section.fit_end_ms]
+    out += [Setting(n0, td0, f0, f1, h, nb) for nb in section.neighbour_pools
+            for h in sorted(set(section.horizons_s) | {h0})]
     if section.grid:
-        out += [Setting(n, td, f0, f1) for n in section.dims for td in section.delays_samples]
+        out += [Setting(n, td, f0, f1, h0, nb0) for n in section.dims
+                for td in section.delays_samples]
     return list(dict.fromkeys(out))
 
 
-def trial_lambdas(x: np.ndarray, setting_list, *, theiler_samples: int, dt_s: float,
-                  horizon_s: float) -> np.ndarray:
-    """λmax (1/s) of one series for every setting; each (n, Td) is embedded once and its
-    divergence curve fitted over every window (:func:`trunkdyn.stability.fit_slope`)."""
+def trial_lambdas(x: np.ndarray, setting_list, *, theiler_samples: int, dt_s: float) -> np.ndarray:
+    """λmax (1/s) of one series for every setting; each (n, Td, horizon, pool) is embedded
+    once and its divergence curve fitted over every window
+    (:func:`trunkdyn.stability.fit_slope`)."""
     out = np.empty(len(setting_list))
     groups: dict = {}
     for k, s in enumerate(setting_list):
-        groups.setdefault((s.dim, s.delay), []).append(k)
-    for (dim, delay), idx in groups.items():
+        groups.setdefault((s.dim, s.delay, s.horizon_s, s.neighbours), []).append(k)
+    for (dim, delay, horizon, pool), idx in groups.items():
         first = setting_list[idx[0]]
         res = st.max_lyapunov(x, dt_s=dt_s, dim=dim, delay_samples=delay,
-                              theiler_samples=theiler_samples, horizon_s=horizon_s,
-                              fit_s=(first.fit_start_s, first.fit_end_s), cycle_period_s=1.0)
+                              theiler_samples=theiler_samples, horizon_s=horizon,
+                              fit_s=(first.fit_start_s, first.fit_end_s), cycle_period_s=1.0,
+                              neighbours=pool)
         for k in idx:
             s = setting_list[k]
             out[k] = st.fit_slope(res.time, res.divergence, (s.fit_start_s, s.fit_end_s),
@@ -115,10 +132,9 @@ def read_trials(trial_dir, *, subjects=None, conditions=None) -> list[dict]:
 
 
 def _one_trial(args):
-    x, setting_list, theiler, dt, horizon, path = args
+    x, setting_list, theiler, dt, path = args
     try:
-        return trial_lambdas(x, setting_list, theiler_samples=theiler, dt_s=dt,
-                             horizon_s=horizon)
+        return trial_lambdas(x, setting_list, theiler_samples=theiler, dt_s=dt)
     except InputError as exc:
         raise InputError(exc.problem, source=path) from None
 
@@ -158,7 +174,7 @@ def sensitivity(trials: list[dict], section: Sensitivity, stability: Stability, 
         raise InputError(f"trials were resampled with different dt_s ({sorted(dts)})")
     dt = dts.pop()
     horizon = stability.horizon_s
-    jobs = [(t["x"], setting_list, t["theiler"], dt, horizon, t["path"]) for t in trials]
+    jobs = [(t["x"], setting_list, t["theiler"], dt, t["path"]) for t in trials]
     lams = map_items(_one_trial, jobs, scheduler_address=scheduler_address, workers=workers,
                      progress=progress, label="sensitivity")
     lam = np.array(lams)                                            # (trial, setting)
@@ -238,6 +254,9 @@ def _dataset(wide: xr.Dataset, anova: dict, setting_list) -> xr.Dataset:
             "delay_samples": ("setting", np.array([s.delay for s in setting_list], np.int32)),
             "fit_start_s": ("setting", np.array([s.fit_start_s for s in setting_list])),
             "fit_end_s": ("setting", np.array([s.fit_end_s for s in setting_list])),
+            "horizon_s": ("setting", np.array([s.horizon_s for s in setting_list])),
+            "neighbours": ("setting", np.array([s.neighbours for s in setting_list],
+                                               dtype=object)),
             "label": ("setting", np.array([s.label for s in setting_list], dtype=object)),
             "is_default": ("setting", np.array([s == default for s in setting_list], np.int8)),
             "effect": np.array(anova["effects"], dtype=object),
@@ -250,6 +269,7 @@ def _dataset(wide: xr.Dataset, anova: dict, setting_list) -> xr.Dataset:
     )
     ds["delay_samples"].attrs["units"] = "samples"
     ds["fit_start_s"].attrs["units"] = ds["fit_end_s"].attrs["units"] = "s"
+    ds["horizon_s"].attrs["units"] = "s"
     return ds
 
 
@@ -287,6 +307,7 @@ def summarize(ds: xr.Dataset) -> dict:
             "setting": int(k), "label": str(s["label"].values),
             "dim": int(s["dim"]), "delay_samples": int(s["delay_samples"]),
             "fit_s": [float(s["fit_start_s"]), float(s["fit_end_s"])],
+            "horizon_s": float(s["horizon_s"]), "neighbours": str(s["neighbours"].values),
             "default": bool(s["is_default"]),
             "fatigue_F": float(s["F"].values[i_fat]), "fatigue_p": float(s["p"].values[i_fat]),
             "df": [int(ds["df_num"].values[i_fat]), int(ds["df_den"].values[i_fat])],
@@ -309,22 +330,25 @@ def summarize(ds: xr.Dataset) -> dict:
     }
 
 
-#: The one-at-a-time families: varied coordinate and the coordinates held at the default.
-FAMILIES = {"dim": ("delay_samples", "fit_start_s", "fit_end_s"),
-            "delay_samples": ("dim", "fit_start_s", "fit_end_s"),
-            "fit_start_s": ("dim", "delay_samples", "fit_end_s"),
-            "fit_end_s": ("dim", "delay_samples", "fit_start_s")}
+#: The one-at-a-time families: varied coordinate and the coordinates held at the default
+#: (the neighbour pool is held too, except that ``horizon_s`` is given one family per pool
+#: by :func:`one_at_a_time`'s ``neighbours``).
+_NUMERIC = ("dim", "delay_samples", "fit_start_s", "fit_end_s", "horizon_s")
+FAMILIES = {v: tuple(c for c in _NUMERIC if c != v) for v in _NUMERIC}
 
 
-def one_at_a_time(ds: xr.Dataset, varied: str) -> xr.Dataset:
+def one_at_a_time(ds: xr.Dataset, varied: str, *, neighbours: str | None = None) -> xr.Dataset:
     """The settings that vary ``varied`` (a key of :data:`FAMILIES`) with the other
-    parameters at their defaults, sorted by ``varied``."""
+    parameters at their defaults, sorted by ``varied``; with the default neighbour pool,
+    or the pool ``neighbours``."""
     if varied not in FAMILIES:
         raise InputError(f"unknown parameter {varied!r}; choose one of {', '.join(FAMILIES)}")
     d = ds.sel(setting=int(ds["setting"].values[ds["is_default"].values == 1][0]))
     keep = np.ones(ds.sizes["setting"], bool)
     for c in FAMILIES[varied]:
         keep &= np.isclose(ds[c].values, float(d[c]))
+    pool = str(d["neighbours"].values) if neighbours is None else neighbours
+    keep &= ds["neighbours"].values.astype(str) == pool
     sub = ds.isel(setting=np.flatnonzero(keep))
     return sub.isel(setting=np.argsort(sub[varied].values, kind="stable"))
 
@@ -334,6 +358,7 @@ def fatigue_table(ds: xr.Dataset) -> pd.DataFrame:
     rows = summarize(ds)["per_setting"]
     df = pd.DataFrame([{"n": r["dim"], "Td (samples)": r["delay_samples"],
                         "fit (s)": f"{r['fit_s'][0]:g}-{r['fit_s'][1]:g}",
+                        "horizon (s)": r["horizon_s"], "neighbours": r["neighbours"],
                         "F": r["fatigue_F"], "df": f"({r['df'][0]}, {r['df'][1]})",
                         "p": r["fatigue_p"], "λmax before (1/s)": r["mean_before"],
                         "λmax after (1/s)": r["mean_after"], "default": r["default"],
@@ -346,7 +371,9 @@ def grid_table(ds: xr.Dataset, var: str = "F", effect: str = "fatigue") -> pd.Da
     window: rows n, columns Td (missing pairs NaN)."""
     d = ds.sel(setting=int(ds["setting"].values[ds["is_default"].values == 1][0]))
     keep = (np.isclose(ds["fit_start_s"].values, float(d["fit_start_s"]))
-            & np.isclose(ds["fit_end_s"].values, float(d["fit_end_s"])))
+            & np.isclose(ds["fit_end_s"].values, float(d["fit_end_s"]))
+            & np.isclose(ds["horizon_s"].values, float(d["horizon_s"]))
+            & (ds["neighbours"].values.astype(str) == str(d["neighbours"].values)))
     sub = ds.isel(setting=np.flatnonzero(keep))
     df = pd.DataFrame({"n": sub["dim"].values, "Td": sub["delay_samples"].values,
                        var: sub[var].sel(effect=effect).values})

@@ -138,6 +138,11 @@ class Sensitivity(Section):
         (0, 250, 500), min_length=1, description="ms, fit window start, with the default end")
     fit_end_ms: tuple[PositiveInt, ...] = Field(
         (500, 1000, 1500, 2000, 3000), min_length=1, description="ms, fit window end, with the default start (<= horizon)")
+    horizons_s: tuple[PositiveFloat, ...] = Field(
+        (1.5, 2.0, 4.0, 6.0), min_length=1, description="s, horizon of the divergence curve, with the "
+                                                          "default n, Td and fit (>= its end)")
+    neighbour_pools: tuple[Literal["all", "followable"], ...] = Field(
+        ("all", "followable"), min_length=1, description="stability.neighbours compared at every horizon")
     grid: bool = Field(True, description="also every dims x delays_samples pair (default fit)")
 
 
@@ -338,6 +343,10 @@ class Config(Section):
                 raise ValueError(f"sensitivity.fit_end_ms: {ms} ms is outside ({f0:g} s, "
                                  f"{horizon:g} s] (after the default start stability.fit_s[0], "
                                  f"within stability.horizon_s)")
+        for h in self.sensitivity.horizons_s:
+            if h < f1 - 1e-9:
+                raise ValueError(f"sensitivity.horizons_s: {h:g} s ends before the default fit "
+                                 f"window stability.fit_s = [{f0:g}, {f1:g}] s")
         return self
 
 def _deep_merge(base: dict, over: dict) -> dict:
