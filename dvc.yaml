@@ -26,6 +26,7 @@ stages:
       - data/synthetic/${item.subject}/${item.condition}_r1.exp
       - data/synthetic/${item.subject}/${item.condition}_r2.exp
       - lib/trunkdyn/io
+      - lib/trunkdyn/segments
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
       - lib/trunkdyn/stages/trials.py
@@ -66,8 +67,8 @@ stages:
       - results/stats/published.json
 
   sensitivity:
-    # lambda_max and the fatigue ANOVA for other n, Td and fit windows (Ch. 3, Discussion),
-    # from the series stored per trial.
+    # lambda_max and the fatigue ANOVA for other n, Td, fit windows, horizons and neighbour
+    # pools (Ch. 3, Discussion), from the series stored per trial.
     cmd: >-
       trunkdyn sensitivity --trials results/trials --out results/sensitivity.nc
       --summary results/sensitivity.json --params params.yaml
@@ -127,12 +128,14 @@ stages:
       - notebooks/03_fatigue_stability.ipynb
       - lib/trunkdyn/notebook.py
       - lib/trunkdyn/io
+      - lib/trunkdyn/segments
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
       - lib/trunkdyn/stats.py
       - lib/trunkdyn/stages
       - data/published
       - data/synthetic/S01/before_symmetric_constrained_r1.exp
+      - tests/data/gait_small.c3d
       - results/stability.nc
       - results/stats/synthetic.json
       - results/stats/published.json
