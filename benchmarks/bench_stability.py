@@ -14,13 +14,15 @@ What it measures (see benchmarks/README.md for the details and the caveats):
 2. λmax (Rosenstein 1993) at identical settings: dim 6, lag 30, Theiler window W = the
    series' mean period (trunkdyn.stability.mean_period), trajectory of H = 225 steps
    (1.5 s at dt = 1/150), fit over the whole trajectory 0..H by plain least squares —
-   trunkdyn.stability.max_lyapunov vs nolds.lyap_r vs neurokit2.complexity_lyapunov.
+   trunkdyn.stability.max_lyapunov vs nolds.lyap_r vs neurokit2.complexity_lyapunov, with
+   trunkdyn both in the peers' pool of neighbours (``followable``, the same curve) and in
+   its default one (every vector, Rosenstein et al. 1993; timed against the same peers).
    Every λ run is timed in its own subprocess (so each method's peak RSS is measured
    and the multi-GB N×N matrices of the peers never sit in the parent).
 3. AMI delay + FNN dimension: trunkdyn.stability.ami_delay / fnn_dimension vs
    neurokit2.complexity_delay("fraser1986") / complexity_dimension("fnn", "afnn").
 4. Peak memory (ru_maxrss and tracemalloc) and wall time of trunkdyn's max_lyapunov at
-   N = 20000, in a subprocess.
+   N = 20000, in a subprocess; with every vector, at N = 6000 and 20000 (linear in N).
 5. Whole-cohort throughput: trunkdyn.stages.synth.synth (160 SYNTHETIC trials) then
    trunkdyn.stages.cohort.analyze_cohort(workers=2).
 
@@ -219,14 +221,20 @@ def lorenz_series(n: int, dt: float = DT_LORENZ, transient_s: float = 20.0) -> n
 # ----------------------------------------------------------------------------- λmax
 
 def _lyap_callable(method: str, dt: float, theiler: int, h: int):
-    """A function x -> (λ per second, divergence curve k = 0..h) for one implementation."""
-    if method == "trunkdyn":
+    """A function x -> (λ per second, divergence curve k = 0..h) for one implementation.
+
+    ``trunkdyn`` is max_lyapunov with the peers' pool of neighbours (``followable``: the
+    vectors that can be followed for the whole horizon), so that the three compute the
+    same curve; ``trunkdyn-all`` is its default pool (every vector, Rosenstein et al.
+    1993), a different estimate on the same series, timed against the same peers."""
+    if method in ("trunkdyn", "trunkdyn-all"):
         from trunkdyn.stability import max_lyapunov
         horizon = h * dt
+        pool = "all" if method == "trunkdyn-all" else "followable"
 
         def run(x):
             r = max_lyapunov(x, dt_s=dt, dim=DIM, delay_samples=LAG, theiler_samples=theiler,
-                             horizon_s=horizon, fit_s=(0.0, horizon))
+                             horizon_s=horizon, fit_s=(0.0, horizon), neighbours=pool)
             if r.divergence.size != h + 1:
                 raise RuntimeError(f"trunkdyn horizon gave {r.divergence.size - 1} steps, not {h}")
             return r.lambda_max, r.divergence
@@ -360,7 +368,7 @@ def bench_ami_fnn(x: np.ndarray, theiler: int, repeats: int, slow_s: float) -> d
 def bench_cohort(workdir: Path, workers: int) -> dict:
     from trunkdyn import kinematics as kin
     from trunkdyn import stability as st
-    from trunkdyn.io import read_recording
+    from trunkdyn.segments import read_recording
     from trunkdyn.config import DEFAULTS
     from trunkdyn.stages.cohort import analyze_cohort
     from trunkdyn.stages.synth import synth
@@ -477,7 +485,7 @@ def main(argv=None) -> int:
             x, dt, info = series[name]
             return dict(dict(method=method, npy=str(work / f"{name}.npy"), dt=dt,
                              theiler=info["theiler"], h=H_STEPS,
-                             repeats=max(repeats, 5) if method == "trunkdyn" else repeats,
+                             repeats=max(repeats, 5) if method.startswith("trunkdyn") else repeats,
                              slow_s=SLOW_RUN_S), **kw)
 
         # 4 (first, so that RUSAGE_CHILDREN is this child's own peak) -------------------
@@ -498,8 +506,27 @@ def main(argv=None) -> int:
                   f"  tracemalloc peak {rec['tracemalloc_peak_mib']:.1f} MiB")
         print("  (RUSAGE_CHILDREN is the largest child so far: it is this measurement's own "
               "only for the first child; ru_maxrss includes the interpreter and imports)")
+        # The default pool (every vector): memory at both lengths, to show it is linear in N.
+        mem_all = {}
+        for name in ("trunk-6000", "trunk-20000", "lorenz-6000", "lorenz-20000"):
+            rec = run_child(spec(name, "trunkdyn-all", tracemalloc=True))
+            mem_all[name] = rec
+            if "error" in rec:
+                print(f"  {name} (every vector): FAILED {rec['error']}")
+                continue
+            print(f"  {name:<12} every vector (default): wall {_fmt_s(rec['best_s'])} s, "
+                  f"tracemalloc peak {rec['tracemalloc_peak_mib']:.2f} MiB, ru_maxrss +"
+                  f"{rec['rss_peak_mib'] - rec['rss_before_mib']:.1f} MiB")
+        for kind in ("trunk", "lorenz"):
+            a, b = mem_all.get(f"{kind}-6000", {}), mem_all.get(f"{kind}-20000", {})
+            if "tracemalloc_peak_mib" in a and "tracemalloc_peak_mib" in b:
+                print(f"  {kind}: tracemalloc peak ratio N=20000 / N=6000 = "
+                      f"{b['tracemalloc_peak_mib'] / a['tracemalloc_peak_mib']:.2f} "
+                      f"(N ratio 3.33: linear)")
         results["memory"] = {k: {kk: v for kk, v in r.items() if kk != "curve"}
                              for k, r in mem.items()}
+        results["memory_every_vector"] = {k: {kk: v for kk, v in r.items() if kk != "curve"}
+                                          for k, r in mem_all.items()}
         # max_lyapunov's loops are numba kernels compiled on first use and cached on disk
         # (lib/trunkdyn/stability/__pycache__). Every measurement above and below is in a
         # fresh interpreter, so its first call pays numba's import and the cache load
@@ -522,11 +549,14 @@ def main(argv=None) -> int:
             x, dt, info = series[name]
             n = x.size
             recs = {}
-            for method in ("trunkdyn", "nolds", "neurokit2"):
+            for method in ("trunkdyn", "trunkdyn-all", "nolds", "neurokit2"):
                 if method == "trunkdyn" and name in mem and "error" not in mem[name]:
                     recs[method] = mem[name]  # same run: timing + memory
                     continue
-                if method != "trunkdyn":
+                if method == "trunkdyn-all" and name in mem_all and "error" not in mem_all[name]:
+                    recs[method] = mem_all[name]
+                    continue
+                if not method.startswith("trunkdyn"):
                     need = peer_matrix_bytes(method, n) / GIB
                     if args.quick and n > 6000:
                         recs[method] = {"method": method, "skipped": "--quick"}
@@ -554,20 +584,29 @@ def main(argv=None) -> int:
                 curve_diff = None
                 if method != "trunkdyn":
                     curve_diff = float(np.nanmax(np.abs(np.asarray(rec["curve"]) - np.asarray(td["curve"]))))
-                ratio = None if method == "trunkdyn" else rec["best_s"] / td["best_s"]
-                rec.update(delta_pct=d_pct, curve_max_abs_diff=curve_diff, ratio=ratio)
+                ratio = None if method.startswith("trunkdyn") else rec["best_s"] / td["best_s"]
+                tda = recs.get("trunkdyn-all", {})
+                ratio_all = (rec["best_s"] / tda["best_s"]
+                             if not method.startswith("trunkdyn") and "best_s" in tda else None)
+                rec.update(delta_pct=d_pct, curve_max_abs_diff=curve_diff, ratio=ratio,
+                           ratio_every_vector=ratio_all)
                 extra = (f"  (first call {_fmt_s(rec['times_s'][0])} s: numba import + "
-                         "kernel cache load)") if method == "trunkdyn" else ""
-                if method != "trunkdyn":
+                         "kernel cache load)") if method.startswith("trunkdyn") else ""
+                if method == "trunkdyn-all":
+                    extra += (f"  λ differs from the followable pool's by {_fmt_pct(d_pct)} % "
+                              "(another estimate, not the peers' curve)")
+                elif method != "trunkdyn":
                     same = "same curve" if curve_diff <= CURVE_TOL else "CURVE DIFFERS"
                     extra = (f"  |Δλ| {_fmt_pct(d_pct)} %  max|Δcurve| {curve_diff:.1e} ({same})"
-                             f"  {ratio:.1f}× trunkdyn's time")
+                             f"  {ratio:.1f}× trunkdyn's time (same pool)"
+                             + (f", {ratio_all:.1f}× trunkdyn's default (every vector)"
+                                if ratio_all is not None else ""))
                 print(f"    {method:<10} λ = {lam:.6f} /s  best {_fmt_s(rec['best_s'])} s of "
                       f"{len(rec['times_s'])}  peak RSS {rec['rss_peak_mib']:.0f} MiB{extra}")
                 for w in rec.get("warnings", []):
                     print(f"      warning: {w}")
                 row.update(value=f"λ={lam:.6f}", delta_pct=d_pct, best_s=rec["best_s"],
-                           runs=len(rec["times_s"]), ratio=ratio,
+                           runs=len(rec["times_s"]), ratio=ratio, ratio_all=ratio_all,
                            peak_rss_mib=rec["rss_peak_mib"])
                 results["summary"].append(row)
                 results["lyapunov"].append({"series": name, **{k: v for k, v in rec.items()
@@ -701,7 +740,7 @@ def bench_ami_fnn_trunkdyn_only(x, theiler, repeats):
 
 def print_summary(rows):
     head = ("section", "series", "method", "result", "|Δλ| %", "best s", "runs", "peer/td",
-            "peak RSS MiB")
+            "peer/td-all", "peak RSS MiB")
     table = []
     for r in rows:
         table.append((r["section"], r["series"], r["method"],
@@ -710,6 +749,7 @@ def print_summary(rows):
                       _fmt_s(r.get("best_s")) if r.get("best_s") is not None else "",
                       str(r.get("runs", "")),
                       f"{r['ratio']:.1f}" if r.get("ratio") is not None else "",
+                      f"{r['ratio_all']:.1f}" if r.get("ratio_all") is not None else "",
                       f"{r['peak_rss_mib']:.0f}" if r.get("peak_rss_mib") is not None else ""))
     widths = [max(len(h), *(len(t[i]) for t in table)) for i, h in enumerate(head)]
     widths[3] = min(widths[3], 60)
