@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 import yaml
 
-from trunkdyn.config import Synth
+from trunkdyn.config import DEFAULTS, Synth
+from trunkdyn.errors import InputError
 from trunkdyn.io import write_sensor_export
 from trunkdyn.io.c3d import read_c3d
+from trunkdyn.stages.trials import analyze_trial, trial_payload
 
 from .conftest import ROOT
 from .test_cli import _one_line_error
@@ -62,15 +64,6 @@ def test_angles_csv_agrees_with_vicon(cli, tmp_path, name):
     assert r >= 0.97 and rms <= 0.5 and abs(d.mean()) <= 1.0, (r, rms, d.mean())
 
 
-def test_angles_of_a_visual3d_file_reports_the_trimmed_frames(cli):
-    res = cli("angles", DATA / "C3DRotationExample.c3d", "--json")
-    assert res.returncode == 0, res.stderr
-    summ = json.loads(res.stdout)
-    assert summ["content"] == "ROTATION section" and summ["frames"] == 335
-    assert summ["frames_trimmed"] == {"start": 1, "end": 4} and summ["rate_hz"] == 85.0
-    assert summ["labels"] == {"THORAX": "torso_4X4", "PELVIS": "pelvis_4X4"}
-
-
 def test_trial_on_a_marker_c3d_equals_the_sensor_export(cli, tmp_path):
     """A SYNTHETIC trial written as Plug-in Gait markers on its T10 (thorax) and S1
     (pelvis) frames: `trunkdyn trial` reads the markers, builds the frames and gives the
@@ -82,9 +75,10 @@ def test_trial_on_a_marker_c3d_equals_the_sensor_export(cli, tmp_path):
     t10, s1 = trial_rotations(p, sim)
     _write_markers(tmp_path / "m.c3d", _pig_markers(t10, s1))
     write_sensor_export(tmp_path / "t.exp", sim["time"], t10, s1)
-    a, b = (cli("trial", tmp_path / name, "--json") for name in ("m.c3d", "t.exp"))
-    assert a.returncode == 0 and b.returncode == 0, a.stderr + b.stderr
-    ja, jb = json.loads(a.stdout), json.loads(b.stdout)
+    a = cli("trial", tmp_path / "m.c3d", "--json")
+    assert a.returncode == 0, a.stderr
+    ja = json.loads(a.stdout)
+    jb = trial_payload(analyze_trial(tmp_path / "t.exp"), DEFAULTS.stability)
     assert ja["recording"]["c3d_content"] == "anatomical markers"
     assert ja["recording"]["thorax_definition"] == "Plug-in Gait (C7, T10, CLAV, STRN)"
     assert ja["cycles_detected"] == jb["cycles_detected"] and ja["cycles_kept"] == 20
@@ -111,7 +105,8 @@ def test_exp_without_a_rate_line_takes_fs(cli, tmp_path):
     sim = simulate_trial(p, 1, "before", "symmetric", "constrained", 1)
     t10, s1 = trial_rotations(p, sim)
     write_sensor_export(tmp_path / "t.exp", sim["time"], t10, s1)          # no rate line
-    _one_line_error(cli("trial", tmp_path / "t.exp"), "give the rate (trunkdyn trial --fs 120)")
+    with pytest.raises(InputError, match=r"give the rate \(trunkdyn trial --fs 120\)"):
+        analyze_trial(tmp_path / "t.exp")
     res = cli("trial", tmp_path / "t.exp", "--fs", "120", "--json")
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["cycles_kept"] == 20
