@@ -5,11 +5,13 @@ walking trial's λmax, and every bad input as one line on stderr, exit 2, no out
 from __future__ import annotations
 
 import json
+import subprocess
 
 import numpy as np
 import pytest
 import yaml
 
+from trunkdyn.cli import main as cli_main
 from trunkdyn.config import DEFAULTS, Synth
 from trunkdyn.errors import InputError
 from trunkdyn.io import write_sensor_export
@@ -138,7 +140,10 @@ def _rateless_file(path):
     ("trial", _rateless_file, (), "gives no sampling rate (POINT:RATE is missing or 0)"),
     ("trial", _slow_file, (), "sampling rate 15 Hz is not above twice the low-pass cut-off"),
 ])
-def test_bad_inputs_are_one_line_exit_2_no_output(cli, tmp_path, command, make, extra, message):
+def test_bad_inputs_are_one_line_exit_2_no_output(capsys, tmp_path, command, make, extra,
+                                                  message):
+    """The command line's own entry point, in this process (the subprocess runs of the
+    command line are in the tests above and in test_cli.py)."""
     if make is not None:
         make(tmp_path / "bad.c3d")
         args = [tmp_path / "bad.c3d"]
@@ -148,7 +153,10 @@ def test_bad_inputs_are_one_line_exit_2_no_output(cli, tmp_path, command, make, 
         (tmp_path / "map.yaml").write_text("C7: NOPE\n")
         args[args.index("map")] = tmp_path / "map.yaml"
     out = tmp_path / ("out.csv" if command == "angles" else "out.nc")
-    res = cli(command, *args, "--out", out)
+    code = cli_main([command, *map(str, args), "--out", str(out)])
+    captured = capsys.readouterr()
+    res = subprocess.CompletedProcess([], code, captured.out, captured.err)
     _one_line_error(res, message)
+    assert res.stderr.startswith(f"trunkdyn {command}: error: ")
     assert "truncated" not in res.stderr and res.stdout == ""
     assert not out.exists() and not list(tmp_path.glob(".out.*"))

@@ -49,7 +49,8 @@ def read_trial_series(path) -> dict:
     dict
         ``path``, ``subject``, the factor levels and ``replicate``, ``x`` (rad),
         ``theiler`` (samples), ``dt`` (s), ``stored_lambda_max`` (1/s), ``synthetic`` and
-        the stored analysis settings ``dim``, ``delay``, ``fit`` (s), ``horizon`` (s).
+        the stored analysis settings ``dim``, ``delay``, ``fit`` (s), ``horizon`` (s) and
+        ``neighbours`` (the pool of nearest neighbours).
 
     Raises
     ------
@@ -73,4 +74,6 @@ def read_trial_series(path) -> dict:
         "delay": int(ds.attrs["delay_samples_used"]),
         "fit": (float(ds.attrs["fit_start_s"]), float(ds.attrs["fit_end_s"])),
         "horizon": float(ds["lag_time"].values[-1]),
+        # results written before the attribute existed used the followable pool
+        "neighbours": str(ds.attrs.get("neighbours", "followable")),
     }
