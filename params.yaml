@@ -18,8 +18,13 @@ preprocess:
   keep: 20                 # cycles analysed (Ch. 3: "6000 data points per 20 movement cycles")
   drop_last: 5             # cycles removed at the end (Ch. 3)
   n_samples: 6000          # samples of the kept cycles after resampling (Ch. 3, Appendix B)
-  cycle_period_s: 2.0      # s, metronome period for cycle detection (Ch. 3: 30 cycles per minute)
+  # s, cycle period for cycle detection; null = detected from the flexion angle
+  # (autocorrelation); the dissertation's metronome: 2.0 (Ch. 3: 30 cycles per minute)
+  cycle_period_s: null
   angles: relative         # relative (T10 in S1 frame) | appendix_b (difference of Euler angles)
+  # s, longest gap (missing frames x sampling interval) filled by a cubic spline in C3D
+  # marker trajectories or segment angles (trunkdyn choice)
+  max_gap_s: 0.1
 
 # Delay embedding and Rosenstein's λmax (Chapters 2-3; trunkdyn.stability).
 stability:
@@ -30,6 +35,10 @@ stability:
   horizon_s: 4.0           # s, length of the divergence curve (Appendix B plots 0-4)
   fit_s: [0.0, 1.5]        # s, least-squares fit window (Appendix B: time <= 1.5)
   cycle_period_s: 2.0      # s, for lambda per cycle (Ch. 3: 30 cycles per minute)
+  # nearest-neighbour pool: all = every delay vector, each step averaging the pairs still in
+  # the series (Rosenstein et al. 1993); followable = only vectors followable for the whole
+  # horizon (nolds, neurokit2)
+  neighbours: all
   # False nearest neighbours (Kennel et al. 1992; trunkdyn.stability.fnn_dimension).
   fnn:
     max_dim: 10              # largest dimension examined by false nearest neighbours
@@ -49,6 +58,9 @@ sensitivity:
   delays_samples: [10, 20, 30, 40, 60, 100] # samples at 1/150 s = 67-667 ms (Ch. 3: 30 = 200 ms)
   fit_start_ms: [0, 250, 500] # ms, fit window start, with the default end
   fit_end_ms: [500, 1000, 1500, 2000, 3000] # ms, fit window end, with the default start (<= horizon)
+  # s, horizon of the divergence curve, with the default n, Td and fit (>= its end)
+  horizons_s: [1.5, 2.0, 4.0, 6.0]
+  neighbour_pools: [all, followable] # stability.neighbours compared at every horizon
   grid: true               # also every dims x delays_samples pair (default fit)
 
 # SYNTHETIC cohort model (lib/trunkdyn/synth/cohort.py documents every term).

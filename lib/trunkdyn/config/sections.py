@@ -69,9 +69,14 @@ class Preprocess(Section):
     keep: PositiveInt = Field(20, description='cycles analysed (Ch. 3: "6000 data points per 20 movement cycles")')
     drop_last: NonNegativeInt = Field(5, description="cycles removed at the end (Ch. 3)")
     n_samples: Annotated[int, Field(ge=4)] = Field(6000, description="samples of the kept cycles after resampling (Ch. 3, Appendix B)")
-    cycle_period_s: PositiveFloat = Field(2.0, description="s, metronome period for cycle detection (Ch. 3: 30 cycles per minute)")
+    cycle_period_s: Optional[PositiveFloat] = Field(
+        None, description="s, cycle period for cycle detection; null = detected from the flexion "
+                          "angle (autocorrelation); the dissertation's metronome: 2.0 (Ch. 3: 30 cycles per minute)")
     angles: Literal["relative", "appendix_b"] = Field(
         "relative", description="relative (T10 in S1 frame) | appendix_b (difference of Euler angles)")
+    max_gap_s: NonNegativeFloat = Field(
+        0.1, description="s, longest gap (missing frames x sampling interval) filled by a cubic "
+                         "spline in C3D marker trajectories or segment angles (trunkdyn choice)")
 
 
 class AMI(Section):
@@ -103,6 +108,10 @@ class Stability(Section):
     fit_s: tuple[NonNegativeFloat, NonNegativeFloat] = Field(
         (0.0, 1.5), description="s, least-squares fit window (Appendix B: time <= 1.5)")
     cycle_period_s: PositiveFloat = Field(2.0, description="s, for lambda per cycle (Ch. 3: 30 cycles per minute)")
+    neighbours: Literal["all", "followable"] = Field(
+        "all", description="nearest-neighbour pool: all = every delay vector, each step averaging the "
+                           "pairs still in the series (Rosenstein et al. 1993); followable = only vectors "
+                           "followable for the whole horizon (nolds, neurokit2)")
     fnn: FNN = FNN()
     ami: AMI = AMI()
 
@@ -129,6 +138,11 @@ class Sensitivity(Section):
         (0, 250, 500), min_length=1, description="ms, fit window start, with the default end")
     fit_end_ms: tuple[PositiveInt, ...] = Field(
         (500, 1000, 1500, 2000, 3000), min_length=1, description="ms, fit window end, with the default start (<= horizon)")
+    horizons_s: tuple[PositiveFloat, ...] = Field(
+        (1.5, 2.0, 4.0, 6.0), min_length=1, description="s, horizon of the divergence curve, with the "
+                                                          "default n, Td and fit (>= its end)")
+    neighbour_pools: tuple[Literal["all", "followable"], ...] = Field(
+        ("all", "followable"), min_length=1, description="stability.neighbours compared at every horizon")
     grid: bool = Field(True, description="also every dims x delays_samples pair (default fit)")
 
 
@@ -329,6 +343,10 @@ class Config(Section):
                 raise ValueError(f"sensitivity.fit_end_ms: {ms} ms is outside ({f0:g} s, "
                                  f"{horizon:g} s] (after the default start stability.fit_s[0], "
                                  f"within stability.horizon_s)")
+        for h in self.sensitivity.horizons_s:
+            if h < f1 - 1e-9:
+                raise ValueError(f"sensitivity.horizons_s: {h:g} s ends before the default fit "
+                                 f"window stability.fit_s = [{f0:g}, {f1:g}] s")
         return self
 
 def _deep_merge(base: dict, over: dict) -> dict:
