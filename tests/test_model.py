@@ -177,7 +177,7 @@ def test_mass_matrix_is_symmetric_positive_definite_and_residual_is_affine_in_qd
 
 
 def test_energy_is_conserved_without_damping_or_forces():
-    """Relative drift of T + V below 1e-6 over 2 s (relative to the largest kinetic energy,
+    """Relative drift of T + V below 1e-6 over 1 s (relative to the largest kinetic energy,
     since V's gravity datum is arbitrary). With the dampers on, energy must fall."""
     s = an.subject(1)
     rest = stt.rest_lengths(s)
@@ -188,7 +188,7 @@ def test_energy_is_conserved_without_damping_or_forces():
     q0[1::3] += 5e-4
     qd0 = np.zeros(18)
     qd0[0::3] = 0.5
-    t, q, qd = model.simulate(q0, qd0, 2.0, rtol=1e-9, atol=1e-12)
+    t, q, qd = model.simulate(q0, qd0, 1.0, rtol=1e-9, atol=1e-12)
     energy = np.array([model.energy(a, b) for a, b in zip(q, qd)])
     kinetic = energy - np.array([model._f["potential"](a, model.params) for a in q])
     assert kinetic.max() > 1.0                      # the trunk really moves

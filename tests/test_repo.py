@@ -47,27 +47,30 @@ def _copy_repo(dst: Path) -> None:
             shutil.copy2(src, dst / f.decode())
 
 
-def test_dvc_pipeline_reduced(tmp_path):
-    """`dvc repro` on a 2-subject cohort and one model subject with an 8-step cycle: runs
-    every stage, is a no-op the second time, and a stability parameter reruns the trials
-    but not the synthetic cohort nor the muscle forces; a model parameter reruns the muscle
-    forces. (The reruns are checked on the study's results, without re-rendering the
-    notebooks and the book, whose stages are tested above and in test_book/test_report.)"""
-    def reduce(params):
-        params["cohort"]["subjects"] = ["S01", "S02"]
-        params["model"]["subjects"] = [1]
-        params["muscle_forces"]["n_steps"] = 8
+#: The study's results (not the notebooks, the book and verify, which read them).
+STUDY_TARGETS = ("stats_synthetic", "stats_published", "sensitivity", "tables_6")
 
-    repo, dvc, env, run = _dvc_repo(tmp_path, reduce)
+
+def _reduced_study(params: dict, short_trials: bool = True) -> None:
+    """Two SYNTHETIC subjects, model subject 1 over an 8-step cycle, a 2-setting
+    sensitivity grid; with ``short_trials`` 30-s trials analysed over 10 cycles."""
+    params["cohort"]["subjects"] = ["S01", "S02"]
+    params["model"]["subjects"] = [1]
+    params["muscle_forces"]["n_steps"] = 8
+    if short_trials:
+        params["synth"]["duration_s"] = 30.0
+        params["preprocess"].update(drop_first=2, keep=10, drop_last=1, n_samples=3000)
+        params["sensitivity"].update(dims=[6], delays_samples=[30], fit_start_ms=[0],
+                                     fit_end_ms=[1000, 1500], horizons_s=[4.0],
+                                     neighbour_pools=["all"], grid=False)
+
+
+def _check_reruns(repo, dvc, run, targets) -> None:
+    """A second `dvc repro` runs nothing; a stability parameter reruns the trials but not
+    the synthetic cohort nor the muscle forces; a model parameter reruns the muscle forces
+    and no trial."""
     params = yaml.safe_load((repo / "params.yaml").read_text())
-    first = run(str(dvc), "repro")
-    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
-    assert (repo / "results/stability.nc").exists()
-    assert (repo / "results/html/03_fatigue_stability.html").exists()
-    assert (repo / "results/muscles/sub1.nc").exists()
-    assert (repo / "results/html/06_muscle_forces.html").exists()
-    assert (repo / "results/book/index.html").exists()
-    again = run(str(dvc), "repro")
+    again = run(str(dvc), "repro", *targets)
     assert again.returncode == 0
     assert "Running stage" not in again.stdout, again.stdout
     params["stability"]["fit_s"] = [0.0, 1.0]
@@ -85,6 +88,37 @@ def test_dvc_pipeline_reduced(tmp_path):
     assert fourth.returncode == 0, fourth.stderr[-2000:]
     assert "Running stage 'muscle_forces@1'" in fourth.stdout
     assert "Running stage 'trials@S01-before_symmetric_constrained'" not in fourth.stdout
+
+
+def test_dvc_pipeline_reduced(tmp_path):
+    """`dvc repro` of the study's results on two subjects with short trials and one model
+    subject over an 8-step cycle: every stage they need runs, and the reruns are the ones
+    the parameters ask for (the notebook, book and verify stages read these results; each
+    is tested on its own in test_notebook, test_report and test_book, and all of them in
+    the slow test below)."""
+    repo, dvc, env, run = _dvc_repo(tmp_path, _reduced_study)
+    first = run(str(dvc), "repro", *STUDY_TARGETS)
+    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+    stages = set(re.findall(r"Running stage '([^']+)'", first.stdout))
+    assert {"synth", "aggregate", "model_cycles", "muscle_forces@1", *STUDY_TARGETS} <= stages
+    assert sum(s.startswith("trials@") for s in stages) == 2 * 8
+    assert (repo / "results/stability.nc").exists()
+    assert (repo / "results/muscles/sub1.nc").exists()
+    _check_outputs_sound(repo)
+    _check_reruns(repo, dvc, run, STUDY_TARGETS)
+
+
+@pytest.mark.slow
+def test_dvc_pipeline_every_stage(tmp_path):
+    """`dvc repro` of the whole pipeline, notebooks and book included, on two subjects
+    (full-length trials) and one model subject over an 8-step cycle; then the reruns."""
+    repo, dvc, env, run = _dvc_repo(tmp_path, lambda p: _reduced_study(p, short_trials=False))
+    first = run(str(dvc), "repro")
+    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+    assert (repo / "results/html/03_fatigue_stability.html").exists()
+    assert (repo / "results/html/06_muscle_forces.html").exists()
+    assert (repo / "results/book/index.html").exists()
+    _check_reruns(repo, dvc, run, ())
 
 
 # ---- an interrupted `dvc repro`; no pickle files among the outputs ----------------------
@@ -240,14 +274,9 @@ def test_interrupted_dvc_repro_reruns_cleanly_reduced(tmp_path):
 
 @pytest.mark.slow
 def test_interrupted_dvc_repro_reruns_cleanly_full(tmp_path):
-    """The whole pipeline (as in test_dvc_pipeline_reduced: 2 subjects, model subject 1
-    over 8 steps), killed in the first trials stage and run again."""
-    def edit(params):
-        params["cohort"]["subjects"] = ["S01", "S02"]
-        params["model"]["subjects"] = [1]
-        params["muscle_forces"]["n_steps"] = 8
-
-    repo, dvc, env, run = _dvc_repo(tmp_path, edit)
+    """The whole pipeline (as in test_dvc_pipeline_every_stage: 2 subjects, model subject
+    1 over 8 steps), killed in the first trials stage and run again."""
+    repo, dvc, env, run = _dvc_repo(tmp_path, lambda p: _reduced_study(p, short_trials=False))
     _interrupt_and_rerun(repo, dvc, env, run, [])
     assert (repo / "results/html/06_muscle_forces.html").exists()
 

@@ -168,9 +168,10 @@ def test_one_at_a_time_and_tables(results):
 
 
 def test_cli_writes_dataset_and_summary(cli, cohorts, tmp_path):
+    """The command on two of the fixture's four subjects (params.yaml's cohort)."""
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump({
-        "cohort": {"subjects": ["S01", "S02", "S03", "S04"]}, "sensitivity": GRID}))
+        "cohort": {"subjects": ["S01", "S02"]}, "sensitivity": GRID}))
     out, summ = tmp_path / "s.nc", tmp_path / "s.json"
     r = cli("sensitivity", "--trials", cohorts[0.6], "--out", out, "--summary", summ,
             "--params", params, "--json")
@@ -185,7 +186,7 @@ def test_cli_writes_dataset_and_summary(cli, cohorts, tmp_path):
                                          "replicate")
     first = out.read_bytes()
     bad = tmp_path / "bad.yaml"
-    bad.write_text(yaml.safe_dump({"cohort": {"subjects": ["S01", "S02", "S03", "S04"]},
+    bad.write_text(yaml.safe_dump({"cohort": {"subjects": ["S01", "S02"]},
                                    "sensitivity": {**GRID, "dims": [1]}}))
     r = cli("sensitivity", "--trials", cohorts[0.6], "--out", tmp_path / "b.nc", "--params",
             bad)

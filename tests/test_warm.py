@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from trunkdyn import warm
+from trunkdyn.stages import warmup
 from trunkdyn.config import Synth
 from trunkdyn.synth import write_cohort
 
@@ -86,7 +87,41 @@ def test_enabled_for_dvc_stages_and_by_the_environment():
     assert not warm.enabled("trials", {})
     assert warm.enabled("trials", {warm.ENV_WARM: "1"})
     assert not warm.enabled("trials", {"DVC_STAGE": "x", warm.ENV_WARM: "0"})
-    assert not warm.enabled("muscle-forces", {"DVC_STAGE": "x", warm.ENV_WARM: "1"})
+    assert warm.enabled("muscle-forces", {"DVC_STAGE": "muscle_forces@1"})
+    assert not warm.enabled("stats", {"DVC_STAGE": "x", warm.ENV_WARM: "1"})
+    assert set(warm.COMMANDS.values()) == set(warmup.PROFILES)
+
+
+def _model_cmd(command, out):
+    if command == "rest-lengths":
+        return ["rest-lengths", "--subject", "2", "--json", "--out", out]
+    return ["muscle-forces", "--subject", "2", "--steps", "4", "--json", "--out", out,
+            "--summary", out.with_suffix(".json")]
+
+
+def _same_model_outputs(runtime, tmp_path, command):
+    """The model profile's server (equations derived before the fork) and a command on
+    its own write the same bytes and print the same JSON (but the timings)."""
+    cold = _run(_model_cmd(command, tmp_path / "cold.out"), {"TRUNKDYN_WARM": "0"})
+    assert cold.returncode == 0, cold.stderr
+    on = {"TRUNKDYN_WARM": "1", "XDG_RUNTIME_DIR": str(runtime)}
+    for k in (1, 2):                                   # starts the server, then reuses it
+        res = _run(_model_cmd(command, tmp_path / f"warm{k}.out"), on)
+        assert res.returncode == 0, res.stderr
+        assert (tmp_path / f"warm{k}.out").read_bytes() == (tmp_path / "cold.out").read_bytes()
+        untimed = [{k: v for k, v in json.loads(r.stdout.replace(str(tmp_path), "X")).items()
+                    if not k.endswith(("_time_s", "_MiB"))} for r in (res, cold)]
+        assert untimed[0] == untimed[1]
+    assert list(runtime.glob("trunkdyn-warm-*/*-model.sock")), "no model server was started"
+
+
+def test_model_profile_rest_lengths_identical_warm_and_cold(runtime, tmp_path):
+    _same_model_outputs(runtime, tmp_path, "rest-lengths")
+
+
+@pytest.mark.slow
+def test_model_profile_muscle_forces_identical_warm_and_cold(runtime, tmp_path):
+    _same_model_outputs(runtime, tmp_path, "muscle-forces")
 
 
 def test_fingerprint_follows_the_source_files(tmp_path, monkeypatch):
@@ -102,7 +137,7 @@ def test_fingerprint_follows_the_source_files(tmp_path, monkeypatch):
 
 def test_no_server_means_the_command_runs_itself(monkeypatch, tmp_path):
     """When the socket directory cannot be used, run() declines and main() computes."""
-    def refuse(fp=None):
+    def refuse(fp=None, profile="stability"):
         raise OSError("not private")
 
     monkeypatch.setattr(warm, "socket_path", refuse)

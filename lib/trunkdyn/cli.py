@@ -538,35 +538,18 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def warm_up() -> None:
-    """What the warm server does before serving (:mod:`trunkdyn.warm`): import the
-    per-trial stage and analyse one short SYNTHETIC trial, so that every module is
-    imported and every compiled kernel loaded."""
-    import tempfile
-
-    from .config import DEFAULTS, Synth
-    from .io import write_netcdf
-    from .stages import trials
-    from .synth.cohort import write_cohort
-
-    with tempfile.TemporaryDirectory(prefix="trunkdyn-warm-") as tmp:
-        write_cohort(tmp, Synth(duration_s=20.0), subjects=[1],
-                     trials=[("before", "symmetric", "constrained", 1)])
-        short = DEFAULTS.preprocess.updated({"drop_first": 1, "keep": 4, "drop_last": 1,
-                                             "n_samples": 1200})
-        res = trials.analyze_trial(Path(tmp, "S01", "before_symmetric_constrained_r1.exp"),
-                                   short, DEFAULTS.stability.updated({"horizon_s": 2.0}))
-        write_netcdf(res, Path(tmp, "warm.nc"))
-
-
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     command = next((a for a in argv if not a.startswith("-")), None)
     if command is not None:
         from . import warm
 
-        if command == warm.SERVER_COMMAND and len(argv) == 2:
-            warm.serve(Path(argv[1]), main, warm_up)
+        if command == warm.SERVER_COMMAND and len(argv) == 3:
+            from functools import partial
+
+            from .stages.warmup import warm_up
+
+            warm.serve(Path(argv[1]), main, partial(warm_up, argv[2]))
             return 0
         if warm.enabled(command):            # a DVC stage: run on the warm server
             code = warm.run(argv)

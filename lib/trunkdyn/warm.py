@@ -6,9 +6,13 @@ cache (benchmarks/README.md); analysing its two trials takes a fraction of a sec
 80 such stages a pipeline run pays the start-up 80 times. The warm runner pays it once:
 
 - The first eligible command starts a **server** process (``trunkdyn _warm-server``)
-  that imports the library, runs one small SYNTHETIC trial to load every kernel
-  (:func:`trunkdyn.cli.warm_up`), and listens on a UNIX socket private to the user (mode
-  0700 directory).
+  for its command's **profile** (:data:`COMMANDS`), which does that profile's start-up
+  once (:func:`trunkdyn.stages.warmup.warm_up`) and listens on a UNIX socket private to
+  the user (mode 0700 directory). ``stability``: import the library and analyse one small
+  SYNTHETIC trial, loading every compiled kernel. ``model``: import sympy, Pyomo and
+  CasADi and derive the equations of motion, their common sub-expressions and their NumPy
+  functions (cached per process), which the ten model stages (rest lengths and muscle
+  forces of five subjects) would otherwise each derive again.
 - Each eligible command is then a small **client**: it sends its arguments, working
   directory and environment, and passes its own standard input, output and error (file
   descriptors, over the socket). The server **forks** a child that runs the command
@@ -46,8 +50,9 @@ from pathlib import Path
 __all__ = ["COMMANDS", "ENV_WARM", "IDLE_S", "enabled", "fingerprint", "socket_path",
            "run", "serve"]
 
-#: Commands run warm: the per-subject × condition stage (80 in the study).
-COMMANDS = frozenset({"trials"})
+#: Commands run warm → the profile of their server: the per-subject × condition stage
+#: (80 in the study) and the per-subject model stages (5 + 5).
+COMMANDS = {"trials": "stability", "rest-lengths": "model", "muscle-forces": "model"}
 #: Environment variable: "1" forces the warm runner on, "0" off (default: on for
 #: :data:`COMMANDS` run by ``dvc repro``, which sets ``DVC_STAGE``).
 ENV_WARM = "TRUNKDYN_WARM"
@@ -90,14 +95,15 @@ def fingerprint() -> str:
     return h.hexdigest()[:20]
 
 
-def socket_path(fp: str | None = None) -> Path:
-    """The server's socket for the current code, in a directory only the user can enter."""
+def socket_path(fp: str | None = None, profile: str = "stability") -> Path:
+    """The socket of ``profile``'s server for the current code, in a directory only the
+    user can enter."""
     base = Path(os.environ.get("XDG_RUNTIME_DIR") or tempfile.gettempdir())
     d = base / f"trunkdyn-warm-{os.getuid()}"
     d.mkdir(mode=0o700, exist_ok=True)
     if d.stat().st_uid != os.getuid() or (d.stat().st_mode & 0o077):
         raise OSError(f"{d} is not private to this user")
-    return d / f"{fp or fingerprint()}.sock"
+    return d / f"{fp or fingerprint()}-{profile}.sock"
 
 
 # --------------------------------------------------------------------------- client
@@ -112,8 +118,18 @@ def _connect(path: Path) -> socket.socket | None:
         return None
 
 
-def _start_server(path: Path) -> socket.socket | None:
-    subprocess.Popen([sys.executable, "-m", "trunkdyn.cli", SERVER_COMMAND, str(path)],
+#: Environment of a profile's server where it differs from its client's (``setdefault``):
+#: the model stages' Ipopt runs on one BLAS thread (``trunkdyn muscle-forces``), and a
+#: BLAS's threads are fixed when the server loads it.
+SERVER_ENV = {"model": {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}}
+
+
+def _start_server(path: Path, profile: str) -> socket.socket | None:
+    env = dict(os.environ)
+    for key, value in SERVER_ENV.get(profile, {}).items():
+        env.setdefault(key, value)
+    subprocess.Popen([sys.executable, "-m", "trunkdyn.cli", SERVER_COMMAND, str(path), profile],
+                     env=env,
                      stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                      stderr=subprocess.DEVNULL, start_new_session=True, cwd="/",
                      close_fds=True)
@@ -129,9 +145,11 @@ def _start_server(path: Path) -> socket.socket | None:
 def run(argv: list[str]) -> int | None:
     """Run ``trunkdyn argv`` on the warm server; its exit status, or None when no server
     could be reached (the caller then runs the command itself)."""
+    command = next((a for a in argv if not a.startswith("-")), None)
+    profile = COMMANDS.get(command, "stability")
     try:
-        path = socket_path()
-        conn = _connect(path) or _start_server(path)
+        path = socket_path(profile=profile)
+        conn = _connect(path) or _start_server(path, profile)
     except OSError:
         return None
     if conn is None:
@@ -243,8 +261,9 @@ def _handle(conn: socket.socket, listener: socket.socket, busy: list, main) -> N
 
 
 def serve(path: Path, main, warm_up) -> None:
-    """Call ``warm_up()``, then serve requests on ``path`` until idle for :data:`IDLE_S`:
-    each is ``main(argv)`` in a forked child (the command line's entry point)."""
+    """Call ``warm_up()`` (the profile's start-up), then serve requests on ``path`` until
+    idle for :data:`IDLE_S`: each is ``main(argv)`` in a forked child (the command line's
+    entry point)."""
     warm_up()
     path = Path(path)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")

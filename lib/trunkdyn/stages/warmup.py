@@ -1,0 +1,59 @@
+"""What a warm server does once before it serves its stages (:mod:`trunkdyn.warm`).
+
+- ``stability`` (the ``trials`` stage): import the per-trial stage and analyse one short
+  SYNTHETIC trial, so that every module is imported and every compiled kernel loaded.
+- ``model`` (the ``rest-lengths`` and ``muscle-forces`` stages): import sympy, Pyomo and
+  CasADi, derive the equations of motion (:func:`trunkdyn.model.eom.derive`), compile
+  their NumPy functions, take their common sub-expressions for the optimisation
+  (:mod:`trunkdyn.optimize.formulation`) and build subject 1's per-step problem for a
+  4-step cycle. Every one of these is cached per process (``functools.lru_cache``), so a
+  forked child finds them done; what depends on the subject is computed by the child.
+
+Nothing is written but a temporary directory that is removed; the stages' results do not
+depend on whether a server warmed them (tests/test_warm.py).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+__all__ = ["PROFILES", "warm_up"]
+
+
+def _stability() -> None:
+    from ..config import DEFAULTS, Synth
+    from ..io import write_netcdf
+    from ..synth.cohort import write_cohort
+    from . import trials
+
+    with tempfile.TemporaryDirectory(prefix="trunkdyn-warm-") as tmp:
+        write_cohort(tmp, Synth(duration_s=20.0), subjects=[1],
+                     trials=[("before", "symmetric", "constrained", 1)])
+        short = DEFAULTS.preprocess.updated({"drop_first": 1, "keep": 4, "drop_last": 1,
+                                             "n_samples": 1200})
+        res = trials.analyze_trial(Path(tmp, "S01", "before_symmetric_constrained_r1.exp"),
+                                   short, DEFAULTS.stability.updated({"horizon_s": 2.0}))
+        write_netcdf(res, Path(tmp, "warm.nc"))
+
+
+def _model() -> None:
+    from ..config import DEFAULTS
+    from ..model import eom
+    from . import muscle_forces as mf
+
+    functions = eom.numeric()
+    for name in functions:                 # the NumPy functions the stages evaluate
+        functions[name]
+    kin = mf.kinematics(1, n_steps=4)
+    setup = mf.setup_for(1, DEFAULTS.model, kin)
+    mf.problem_for(setup, kin, DEFAULTS.muscle_forces)
+
+
+#: Profile → its warm-up (the profiles of :data:`trunkdyn.warm.COMMANDS`).
+PROFILES = {"stability": _stability, "model": _model}
+
+
+def warm_up(profile: str) -> None:
+    """Do ``profile``'s start-up in this process (unknown profile: ``KeyError``)."""
+    PROFILES[profile]()
