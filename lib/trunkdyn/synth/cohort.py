@@ -44,16 +44,27 @@ frame (SD ``noise_deg`` about each axis) and printed to 6 decimals.
 
 Determinism. Each trial draws from ``numpy.random.default_rng([seed, subject, code])``,
 so a trial is identical whatever else is generated, and the same seed gives the same
-files byte for byte.
+files byte for byte — on any machine, not only on this one. The written numbers are made
+from IEEE-754 operations that are correctly rounded by definition (+, −, ×, ÷, √, floor,
+ldexp) and from the bit generator's integers, never from a function whose last bit depends
+on the CPU: numpy's ``sin``/``cos``/``exp`` and glibc's ``libm`` (which Python's ``math``
+calls) pick SIMD or FMA code paths per processor and differ in the last bit of about one
+result in a thousand. So the few transcendental functions are computed here (:func:`_exp`,
+:func:`_log`, :func:`_sincos`: range reduction and fixed polynomials, about 1e-16), the
+normal draws are Box–Muller transforms of ``Generator.random`` (numpy's ziggurat calls
+``libm`` in its tails), rotations are multiplied element by element in a fixed order (no
+BLAS, no ``scipy.spatial.transform``), and the values are printed with Python's correctly
+rounded formatting. ``tests/test_synth.py`` checks the files are byte-identical with numpy's
+CPU dispatch, glibc's and OpenBLAS's kernels switched to older instruction sets.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from ..config import DEFAULTS, Synth
 from ..design import LEVELS, REPLICATES, cells, subject_name, trial_name
@@ -70,13 +81,125 @@ def _code(fatigue, task, pelvis, replicate) -> int:
             + REPLICATES.index(replicate))
 
 
+# ---------------------------------------------------------------- CPU-independent arithmetic
+# Every function below uses only correctly rounded IEEE-754 operations in a fixed order, so
+# its result is the same bits whatever SIMD, FMA or BLAS kernel the machine would choose.
+
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  # fdlibm split
+_PIO2 = (1.57079632673412561417e+00, 6.07710050630396597660e-11,
+         2.02226624871116645580e-21)                  # pi/2 in three parts (fdlibm)
+_EXP_C = [1.0 / math.factorial(k) for k in range(14)]            # |r| <= ln2/2: < 1e-17
+_SIN_C = [(-1) ** k / math.factorial(2 * k + 1) for k in range(9)]   # |r| <= pi/4
+_COS_C = [(-1) ** k / math.factorial(2 * k) for k in range(10)]
+_ATANH_C = [1.0 / (2 * k + 1) for k in range(11)]                  # |s| <= 0.172
+
+
+def _horner(coef, z):
+    acc = np.full_like(z, coef[-1])
+    for c in coef[-2::-1]:
+        acc = acc * z + c
+    return acc
+
+
+def _exp(x):
+    """exp(x), elementwise, from + − × and ldexp (about 1 ulp; the same bits everywhere)."""
+    x = np.asarray(x, dtype=float)
+    k = np.rint(x * (1.0 / _LN2_HI))
+    r = (x - k * _LN2_HI) - k * _LN2_LO
+    return np.ldexp(_horner(_EXP_C, r), k.astype(int))
+
+
+def _log(x):
+    """Natural logarithm of x > 0, elementwise, as 2 atanh((m − 1)/(m + 1)) + e ln 2."""
+    m, e = np.frexp(np.asarray(x, dtype=float))
+    low = m < 0.7071067811865476
+    m = np.where(low, 2.0 * m, m)
+    e = (e - low).astype(float)
+    f = m - 1.0
+    s = f / (2.0 + f)
+    return e * _LN2_HI + (2.0 * s * _horner(_ATANH_C, s * s) + e * _LN2_LO)
+
+
+def _sincos(x):
+    """(sin x, cos x), elementwise: reduction by pi/2 in three parts, then Taylor
+    polynomials on [−pi/4, pi/4] (about 1e-16 for the |x| < 1e5 used here)."""
+    x = np.asarray(x, dtype=float)
+    k = np.rint(x * (2.0 / math.pi))
+    r = x - k * _PIO2[0] - k * _PIO2[1] - k * _PIO2[2]
+    z = r * r
+    s = r * _horner(_SIN_C, z)
+    c = _horner(_COS_C, z)
+    q = np.mod(k.astype(np.int64), 4)
+    sin = np.select([q == 0, q == 1, q == 2], [s, c, -s], -c)
+    cos = np.select([q == 0, q == 1, q == 2], [c, -s, -c], s)
+    return sin, cos
+
+
+def _normal(rng, size):
+    """Standard normal draws of the given size: Box–Muller on ``rng.random`` (whose
+    doubles are the bit generator's integers times 2**-53, exact on every machine)."""
+    count = int(np.prod(size))
+    half = (count + 1) // 2
+    u = rng.random((2, half))
+    radius = np.sqrt(-2.0 * _log(1.0 - u[0]))
+    sin, cos = _sincos(2.0 * math.pi * u[1])
+    return np.concatenate([radius * cos, radius * sin])[:count].reshape(size)
+
+
+def _radians(deg):
+    return np.asarray(deg, dtype=float) * (math.pi / 180.0)
+
+
+def _matmul(a, b):
+    """Products of stacks of 3 × 3 matrices, each element a·b summed left to right."""
+    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+    out = np.empty(a.shape)
+    for i in range(3):
+        for j in range(3):
+            out[..., i, j] = (a[..., i, 0] * b[..., 0, j] + a[..., i, 1] * b[..., 1, j]
+                              + a[..., i, 2] * b[..., 2, j])
+    return out
+
+
+def _euler_zyx(angles):
+    """Matrices of intrinsic Z-Y'-X'' rotations (angles rad, (..., 3)): Rz Ry Rx, as
+    ``scipy.spatial.transform.Rotation.from_euler("ZYX", ...)``."""
+    (sa, sb, sc), (ca, cb, cc) = _sincos(np.moveaxis(np.asarray(angles, float), -1, 0))
+    return np.stack([
+        np.stack([ca * cb, ca * sb * sc - sa * cc, ca * sb * cc + sa * sc], -1),
+        np.stack([sa * cb, sa * sb * sc + ca * cc, sa * sb * cc - ca * sc], -1),
+        np.stack([-sb, cb * sc, cb * cc], -1),
+    ], -2)
+
+
+def _rotvec(v):
+    """Matrices of rotation vectors (rad, (..., 3)) by Rodrigues' formula,
+    I + (sin θ/θ) K + ((1 − cos θ)/θ²) K², with 1 − cos θ = 2 sin²(θ/2)."""
+    v = np.asarray(v, float)
+    theta = np.sqrt(v[..., 0] * v[..., 0] + v[..., 1] * v[..., 1] + v[..., 2] * v[..., 2])
+    safe = np.where(theta > 0.0, theta, 1.0)
+    sin, _ = _sincos(theta)
+    half, _ = _sincos(0.5 * theta)
+    a = np.where(theta > 0.0, sin / safe, 1.0)
+    b = np.where(theta > 0.0, 2.0 * (half / safe) * (half / safe), 0.5)
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    zero = np.zeros_like(x)
+    k = np.stack([np.stack([zero, -z, y], -1), np.stack([z, zero, -x], -1),
+                  np.stack([-y, x, zero], -1)], -2)
+    return np.eye(3) + a[..., None, None] * k + b[..., None, None] * _matmul(k, k)
+
+
+# ---------------------------------------------------------------- the generating model
+
 def subject_parameters(p: Synth, subject: int) -> dict:
     """Per-subject draws: pace, flexion amplitude, base exponent (deterministic)."""
     rng = np.random.default_rng([p.seed, subject, 999])
+    period = float(rng.uniform(*p.period_range_s))
+    z = _normal(rng, 2)
     return {
-        "period_s": float(rng.uniform(*p.period_range_s)),
-        "flexion_deg": float(p.flexion_deg + p.flexion_sd_deg * rng.standard_normal()),
-        "lambda_subject": float(p.lambda_base * np.exp(p.lambda_subject_cv * rng.standard_normal())),
+        "period_s": period,
+        "flexion_deg": float(p.flexion_deg + p.flexion_sd_deg * z[0]),
+        "lambda_subject": float(p.lambda_base * _exp(p.lambda_subject_cv * z[1])),
     }
 
 
@@ -90,13 +213,12 @@ def true_lambda(p: Synth, subject: int, fatigue: str, task: str, pelvis: str) ->
 
 
 def _ou(rng, n: int, dt: float, sd: float, tau: float) -> np.ndarray:
-    a = np.exp(-dt / tau)
-    e = np.empty(n)
-    e[0] = sd * rng.standard_normal()
-    w = sd * np.sqrt(1 - a * a) * rng.standard_normal(n)
+    a = float(_exp(-dt / tau))
+    w = (sd * math.sqrt(1 - a * a) * _normal(rng, n)).tolist()
+    e = [sd * float(_normal(rng, 1)[0])]
     for k in range(1, n):
-        e[k] = a * e[k - 1] + w[k]
-    return e
+        e.append(a * e[-1] + w[k])
+    return np.array(e)
 
 
 def simulate_trial(p: Synth, subject: int, fatigue: str, task: str, pelvis: str,
@@ -113,28 +235,33 @@ def simulate_trial(p: Synth, subject: int, fatigue: str, task: str, pelvis: str,
     lam = true_lambda(p, subject, fatigue, task, pelvis)
     period = sub["period_s"]
     phi0 = 0.0  # each trial starts upright, on a metronome beat
-    phase = 2 * np.pi * t / period + phi0 + _ou(rng, n, 1 / p.fs_hz, p.phase_sd, p.phase_tau)
-    g = 0.5 * (1.0 - np.cos(phase))
-    cycle = np.floor(phase / (2 * np.pi)).astype(int)
-    amp = 1.0 + p.amp_cv * rng.standard_normal(cycle.max() - cycle.min() + 1)
+    phase = 2 * math.pi * t / period + phi0 + _ou(rng, n, 1 / p.fs_hz, p.phase_sd, p.phase_tau)
+    _, cos_phase = _sincos(phase)
+    g = 0.5 * (1.0 - cos_phase)
+    cycle = np.floor(phase / (2 * math.pi)).astype(int)
+    amp = 1.0 + p.amp_cv * _normal(rng, cycle.max() - cycle.min() + 1)
     a_k = amp[cycle - cycle.min()]
-    bump = np.exp((np.cos(phase) - 1.0) / p.contact_width**2)
+    bump = _exp((cos_phase - 1.0) / p.contact_width**2)
     rate = lam - (lam + p.contraction_per_s) * bump
-    kick = (np.radians(p.deviation_deg) * np.sqrt(1.0 / p.fs_hz)
-            * np.sqrt(bump)[:, None] * rng.standard_normal((n, 3)))
+    kick = (_radians(p.deviation_deg) * math.sqrt(1.0 / p.fs_hz)
+            * np.sqrt(bump)[:, None] * _normal(rng, (n, 3)))
+    growth = (1.0 + rate / p.fs_hz).tolist()
     dev = np.zeros((n, 3))
-    growth = 1.0 + rate / p.fs_hz
-    for k in range(1, n):
-        dev[k] = dev[k - 1] * growth[k - 1] + kick[k]
+    for j in range(3):                  # d[k] = d[k-1] g[k-1] + kick[k], in Python floats
+        d, kj, col = 0.0, kick[:, j].tolist(), [0.0]
+        for k in range(1, n):
+            d = d * growth[k - 1] + kj[k]
+            col.append(d)
+        dev[:, j] = col
     asym = task == "asymmetric"
     bend = p.asym_bend_deg if asym else p.sym_bend_deg
     twist = p.asym_twist_deg if asym else p.sym_twist_deg
     lumbar = np.column_stack([
-        np.radians(sub["flexion_deg"]) * a_k * g,
-        np.radians(bend) * a_k * g,
-        np.radians(twist) * a_k * g,
+        _radians(sub["flexion_deg"]) * a_k * g,
+        _radians(bend) * a_k * g,
+        _radians(twist) * a_k * g,
     ]) + dev
-    pel = np.radians(p.pelvis_free_deg if pelvis == "free" else p.pelvis_fixed_deg)
+    pel = _radians(p.pelvis_free_deg if pelvis == "free" else p.pelvis_fixed_deg)
     pelvis_angles = np.column_stack([pel * g, np.zeros(n), (0.2 * pel if asym else 0.0) * g])
     return {"time": t, "lumbar": lumbar, "pelvis": pelvis_angles, "lambda_true": lam,
             "rng": rng}
@@ -144,16 +271,14 @@ def trial_rotations(p: Synth, sim: dict) -> tuple[np.ndarray, np.ndarray]:
     """Sensor-to-lab matrices (T10, S1) of a simulated trial, with sensor noise."""
     rng = sim["rng"]
     n = sim["time"].size
-    mount = Rotation.from_euler("ZYX", rng.normal(0, np.radians(5), 3))  # S1 sensor in lab
-    kyphosis = Rotation.from_euler("Z", -np.radians(15))  # T10 sensor vs S1 when upright
-    pelvis = Rotation.from_euler("ZYX", sim["pelvis"])
-    lumbar = Rotation.from_euler("ZYX", sim["lumbar"])
-    s1 = mount * pelvis
-    t10 = s1 * kyphosis * lumbar
-    noise = np.radians(p.noise_deg)
-    s1 = s1 * Rotation.from_rotvec(noise * rng.standard_normal((n, 3)))
-    t10 = t10 * Rotation.from_rotvec(noise * rng.standard_normal((n, 3)))
-    return t10.as_matrix(), s1.as_matrix()
+    mount = _euler_zyx(_radians(5.0) * _normal(rng, 3))               # S1 sensor in lab
+    kyphosis = _euler_zyx([-_radians(15.0), 0.0, 0.0])  # T10 sensor vs S1 when upright
+    s1 = _matmul(mount, _euler_zyx(sim["pelvis"]))
+    t10 = _matmul(_matmul(s1, kyphosis), _euler_zyx(sim["lumbar"]))
+    noise = _radians(p.noise_deg)
+    s1 = _matmul(s1, _rotvec(noise * _normal(rng, (n, 3))))
+    t10 = _matmul(t10, _rotvec(noise * _normal(rng, (n, 3))))
+    return t10, s1
 
 
 def write_cohort(out_dir: str | os.PathLike, p: Synth = DEFAULTS.synth,
