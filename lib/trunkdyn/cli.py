@@ -481,6 +481,25 @@ def _run_params(args):
     return config.model_dump(mode="json"), text.rstrip("\n")
 
 
+def _args_verify(p):
+    p.add_argument("--results", default="results", help="directory of the stage outputs")
+    p.add_argument("--reference", default="results/reference.json", help="the reference (git)")
+    _add_params(p, "cohort, synth, preprocess, stability, sensitivity, model, muscle_forces")
+    p.add_argument("--out", default=None, help="write the comparison (JSON) here")
+    p.add_argument("--update", nargs="?", type=int, const=0, metavar="DIGITS",
+                   help="refresh the reference from the outputs (DIGITS: significant digits)")
+
+
+def _run_verify(args):
+    from .stages.verify import VerificationError, run
+
+    report, text = run(args.results, args.reference, _config(args), update=args.update, out=args.out)
+    if not report.get("ok", True):      # the table on stdout, the first failure on stderr
+        print(json.dumps(report, indent=2) if args.json else text)
+        raise VerificationError(report["first_failure"])
+    return report, text
+
+
 #: Every command: name → (help, options, run). ``run(args)`` returns (payload, text).
 COMMANDS = {
     "synth": ("write the SYNTHETIC cohort as sensor exports (+ truth.csv)", _args_synth, _run_synth),
@@ -513,6 +532,7 @@ COMMANDS = {
                  _args_tables_6, _run_tables_6),
     "cohort": ("analyse every trial of a directory (parallel, Dask), ANOVA of λmax",
                _args_cohort, _run_cohort),
+    "verify": ("the key figures beside results/reference.json", _args_verify, _run_verify),
     "params": ("print the study parameters (the defaults, or --params checked and completed) "
                "as a commented params.yaml", _args_params, _run_params),
 }
@@ -538,27 +558,6 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
-def warm_up() -> None:
-    """What the warm server does before serving (:mod:`trunkdyn.warm`): import the
-    per-trial stage and analyse one short SYNTHETIC trial, so that every module is
-    imported and every compiled kernel loaded."""
-    import tempfile
-
-    from .config import DEFAULTS, Synth
-    from .io import write_netcdf
-    from .stages import trials
-    from .synth.cohort import write_cohort
-
-    with tempfile.TemporaryDirectory(prefix="trunkdyn-warm-") as tmp:
-        write_cohort(tmp, Synth(duration_s=20.0), subjects=[1],
-                     trials=[("before", "symmetric", "constrained", 1)])
-        short = DEFAULTS.preprocess.updated({"drop_first": 1, "keep": 4, "drop_last": 1,
-                                             "n_samples": 1200})
-        res = trials.analyze_trial(Path(tmp, "S01", "before_symmetric_constrained_r1.exp"),
-                                   short, DEFAULTS.stability.updated({"horizon_s": 2.0}))
-        write_netcdf(res, Path(tmp, "warm.nc"))
-
-
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     command = next((a for a in argv if not a.startswith("-")), None)
@@ -566,6 +565,7 @@ def main(argv=None) -> int:
         from . import warm
 
         if command == warm.SERVER_COMMAND and len(argv) == 2:
+            from .stages.trials import warm_up
             warm.serve(Path(argv[1]), main, warm_up)
             return 0
         if warm.enabled(command):            # a DVC stage: run on the warm server

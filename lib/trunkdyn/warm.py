@@ -7,7 +7,7 @@ cache (benchmarks/README.md); analysing its two trials takes a fraction of a sec
 
 - The first eligible command starts a **server** process (``trunkdyn _warm-server``)
   that imports the library, runs one small SYNTHETIC trial to load every kernel
-  (:func:`trunkdyn.cli.warm_up`), and listens on a UNIX socket private to the user (mode
+  (:func:`trunkdyn.stages.trials.warm_up`), and listens on a UNIX socket private to the user (mode
   0700 directory).
 - Each eligible command is then a small **client**: it sends its arguments, working
   directory and environment, and passes its own standard input, output and error (file

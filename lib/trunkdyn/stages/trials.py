@@ -18,7 +18,7 @@ from ..config import DEFAULTS, Config, Preprocess, Stability
 from ..errors import InputError
 from ..io import read_recording, write_netcdf
 
-__all__ = ["analyze_recording", "analyze_trial", "trials", "trial_payload"]
+__all__ = ["analyze_recording", "analyze_trial", "trials", "trial_payload", "warm_up"]
 
 
 def analyze_recording(ds, preprocess: Preprocess = DEFAULTS.preprocess,
@@ -141,3 +141,22 @@ def trials(raw_dir, subject: str, condition: str, out_dir, config: Config, *,
     for target, res in zip(targets, results):
         write_netcdf(res, target)
     return [str(target) for target in targets]
+
+
+def warm_up() -> None:
+    """What the warm server does before serving (:mod:`trunkdyn.warm`): import the
+    per-trial stage and analyse one short SYNTHETIC trial, so that every module is
+    imported and every compiled kernel loaded."""
+    import tempfile
+
+    from ..config import Synth
+    from ..synth.cohort import write_cohort
+
+    with tempfile.TemporaryDirectory(prefix="trunkdyn-warm-") as tmp:
+        write_cohort(tmp, Synth(duration_s=20.0), subjects=[1],
+                     trials=[("before", "symmetric", "constrained", 1)])
+        short = DEFAULTS.preprocess.updated({"drop_first": 1, "keep": 4, "drop_last": 1,
+                                             "n_samples": 1200})
+        res = analyze_trial(Path(tmp, "S01", "before_symmetric_constrained_r1.exp"),
+                           short, DEFAULTS.stability.updated({"horizon_s": 2.0}))
+        write_netcdf(res, Path(tmp, "warm.nc"))

@@ -1,0 +1,217 @@
+"""trunkdyn verify: the key figures against a reference, within stated tolerances."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+import yaml
+
+from trunkdyn.config import load_config
+from trunkdyn.stages import verify as vf
+
+from .conftest import ROOT
+
+REFERENCE = ROOT / "results" / "reference.json"
+
+
+def _stability_nc(path, subjects):
+    """An aggregated stability Dataset of made-up per-trial figures (the layout of stage
+    ``aggregate``)."""
+    import pandas as pd
+
+    from trunkdyn.design import LEVELS, cells
+    from trunkdyn.io import write_netcdf
+
+    rng = np.random.default_rng(3)
+    rows = [{"subject": s, "fatigue": f, "task": t, "pelvis": p, "replicate": r,
+             "lambda_max": 0.8 + 0.1 * rng.random() + (0.1 if f == "after" else 0.0),
+             "dimension": int(rng.integers(3, 6)), "delay": int(rng.integers(80, 120)),
+             "lambda_true": 1.0} for s in subjects for f, t, p, r in cells()]
+    ds = pd.DataFrame(rows).set_index(["subject", "fatigue", "task", "pelvis",
+                                       "replicate"]).to_xarray()
+    ds = ds.reindex(fatigue=list(LEVELS["fatigue"]), task=list(LEVELS["task"]),
+                    pelvis=list(LEVELS["pelvis"]))
+    ds.attrs.update({"synthetic": 1, "trials": len(rows)})
+    write_netcdf(ds, path)
+
+
+def _sensitivity_summary():
+    rows = [{"setting": k, "label": label, "fatigue_F": f, "fatigue_p": p,
+             "mean_before": 0.85, "mean_after": 0.92 + k / 100, "survives": p < 0.05}
+            for k, (label, f, p) in enumerate([("n=6 Td=30 fit=0-1.5 s", 24.1, 8.3e-4),
+                                               ("n=3 Td=30 fit=0-1.5 s", 3.2, 0.107)])]
+    return {"settings": 2, "fatigue_survives": 1, "survives_every_setting": False,
+            "default_matches_pipeline": True, "per_setting": rows}
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory, tiny_muscle_results):
+    """Outputs in the layout of results/ for 2 SYNTHETIC subjects and model subject 1 (8
+    steps): the published ANOVA, rest lengths and muscle forces computed by their stages,
+    made-up trial figures and sensitivity summary; with their params.yaml."""
+    from trunkdyn.stages.muscle_forces import summary
+    from trunkdyn.stages.rest_lengths import rest_lengths
+    from trunkdyn.stages.stats import stats
+
+    base = tmp_path_factory.mktemp("study")
+    root = base / "results"
+    (root / "rest_lengths").mkdir(parents=True)
+    (root / "muscles").mkdir()
+    (root / "model").mkdir()
+    params = yaml.safe_load(tiny_muscle_results["params_path"].read_text())
+    params["cohort"] = {"subjects": ["S01", "S02"]}
+    (base / "params.yaml").write_text(yaml.safe_dump(params))
+    config = load_config(base / "params.yaml")
+    stats(ROOT / "data/published/appendix_c_lambda.csv", root / "stats/published.json")
+    _stability_nc(root / "stability.nc", ["S01", "S02"])
+    stats(root / "stability.nc", root / "stats/synthetic.json")
+    (root / "sensitivity.json").write_text(json.dumps(_sensitivity_summary()))
+    (root / "rest_lengths/sub1.json").write_text(json.dumps(rest_lengths(1, config.model)))
+    (root / "muscles/sub1.json").write_text(json.dumps(summary(tiny_muscle_results["ds"])))
+    shutil.copy(tiny_muscle_results["tables"], root / "model/tables_6.csv")
+    return {"base": base, "root": root, "params": base / "params.yaml", "config": config}
+
+
+@pytest.fixture
+def reference(study, tmp_path):
+    path = tmp_path / "reference.json"
+    vf.refresh(study["root"], path, study["config"])
+    return path
+
+
+def _verify(cli, study, reference, *extra):
+    return cli("verify", "--results", study["root"], "--reference", reference,
+               "--params", study["params"], *extra)
+
+
+def test_refresh_then_verify_compares_every_quantity(cli, study, reference, tmp_path):
+    out = tmp_path / "verify.json"
+    res = _verify(cli, study, reference, "--json", "--out", out)
+    assert res.returncode == 0, res.stderr
+    report = json.loads(res.stdout)
+    assert report["ok"] is True and report["first_failure"] is None
+    assert json.loads(out.read_text()) == report
+    assert list(report["quantities"]) == [q.name for q in vf.QUANTITIES]
+    for name, entry in report["quantities"].items():
+        assert entry["ok"] and entry["compared"] > 0 and "not_compared" not in entry, name
+        # the reference is rounded to 3 digits beyond the tolerance: far inside it
+        if not entry["exact"]:
+            assert entry["max_rel_deviation"] <= 0.01 * max(entry["rtol"], 1e-15) + 1e-16, name
+    assert report["quantities"]["trials.lambda_max"]["compared"] == 32
+    assert report["quantities"]["muscle_forces.max_activation"]["compared"] == 11
+    text = _verify(cli, study, reference)
+    assert text.returncode == 0 and "all within tolerance" in text.stdout
+    assert "stats_published.F" in text.stdout
+
+
+def _edit(path, quantity, figure, fn):
+    ref = json.loads(path.read_text())
+    figures = ref["quantities"][quantity]["figures"]
+    figures[figure] = fn(figures[figure])
+    path.write_text(json.dumps(ref))
+
+
+def test_a_perturbed_reference_makes_the_command_fail_naming_the_figure(cli, study, reference):
+    figure = "S02/after_asymmetric_free_r2"
+    _edit(reference, "trials.lambda_max", figure, lambda v: v * (1 + 3e-4))
+    res = _verify(cli, study, reference)
+    assert res.returncode == 2
+    assert res.stderr.count("\n") == 1
+    assert res.stderr.startswith(f"trunkdyn verify: error: trials.lambda_max[{figure}] = ")
+    assert "exceeds the tolerance" in res.stderr
+    assert "OUT OF TOLERANCE" in res.stdout                  # the table is still printed
+
+
+@pytest.mark.parametrize("quantity, figure, outside, inside", [
+    ("trials.lambda_max", "S02/after_asymmetric_free_r2", 3e-4, 3e-5),
+    ("stats_synthetic.F", "lambda_max:fatigue", 3e-3, 3e-4),
+    ("stats_published.F", "lambda_max:fatigue", 1e-8, 1e-10),
+    ("stats_published.p", "lambda_max:task:pelvis", 1e-8, 1e-10),
+    ("rest_lengths.rest_length_mm", "sub1/L4-L5", 1e-8, 1e-10),
+    ("muscle_forces.max_activation", "sub1/RA", 1e-3, 1e-5),
+    ("muscle_forces.objective_W", "sub1", 1e-5, 1e-7),
+])
+def test_tolerance_of_each_quantity(study, reference, quantity, figure, outside, inside):
+    """A figure moved beyond its tolerance fails, naming it first; within it, passes with
+    its deviation reported."""
+    _edit(reference, quantity, figure, lambda v: v * (1 + outside))
+    report = vf.verify(study["root"], reference, study["config"])
+    assert not report["ok"]
+    assert report["first_failure"].startswith(f"{quantity}[{figure}] = ")
+    assert not report["quantities"][quantity]["ok"]
+    assert sum(not e["ok"] for e in report["quantities"].values()) == 1
+    _edit(reference, quantity, figure, lambda v: v / (1 + outside) * (1 + inside))
+    report = vf.verify(study["root"], reference, study["config"])
+    assert report["ok"], report["first_failure"]
+    rel = report["quantities"][quantity]["max_rel_deviation"]
+    assert inside / 3 < rel < inside * 3
+    assert report["quantities"][quantity]["worst"] == figure
+
+
+def test_exact_figures_and_missing_figures_fail(study, reference):
+    _edit(reference, "muscle_forces.status", "sub1/ipopt_status", lambda v: "Infeasible")
+    report = vf.verify(study["root"], reference, study["config"])
+    assert report["first_failure"] == ("muscle_forces.status[sub1/ipopt_status] = "
+                                       "'Solve_Succeeded', reference 'Infeasible': they must "
+                                       "be equal")
+    _edit(reference, "muscle_forces.status", "sub1/ipopt_status", lambda v: "Solve_Succeeded")
+    _edit(reference, "trials.delay", "S01/before_symmetric_free_r2", lambda v: v + 1)
+    report = vf.verify(study["root"], reference, study["config"])
+    assert report["first_failure"].startswith("trials.delay[S01/before_symmetric_free_r2]")
+    _edit(reference, "trials.delay", "S01/before_symmetric_free_r2", lambda v: v - 1)
+    ref = json.loads(reference.read_text())
+    del ref["quantities"]["stats_published.F"]["figures"]["lambda_max:pelvis"]
+    reference.write_text(json.dumps(ref))
+    report = vf.verify(study["root"], reference, study["config"])
+    assert report["first_failure"] == ("stats_published.F[lambda_max:pelvis] is missing "
+                                       "from the reference")
+
+
+def test_params_outside_the_reference_are_not_compared(study, reference):
+    config = study["config"]
+    longer = config.model_copy(update={"muscle_forces": config.muscle_forces.updated(
+        {"n_steps": 60})})
+    report = vf.verify(study["root"], reference, longer)
+    assert report["ok"]
+    for name in ("muscle_forces.max_activation", "muscle_forces.objective_W", "tables_6.value"):
+        assert "muscle_forces" in report["quantities"][name]["not_compared"]
+    assert report["quantities"]["rest_lengths.rest_length_mm"]["compared"] == 6
+    assert report["quantities"]["trials.lambda_max"]["compared"] == 32
+    # One subject of the reference's two: its trials are compared, the cohort's ANOVA not.
+    one = config.model_copy(update={"cohort": config.cohort.updated({"subjects": ["S01"]})})
+    report = vf.verify(study["root"], reference, one)
+    assert report["ok"]
+    assert report["quantities"]["trials.lambda_max"]["compared"] == 16
+    assert "cohort" in report["quantities"]["stats_synthetic.F"]["not_compared"]
+    assert report["quantities"]["stats_published.F"]["compared"] == 7
+    assert "not compared" in vf.report_text(report)
+
+
+def test_a_missing_output_is_one_line_and_writes_no_report(cli, study, reference, tmp_path):
+    root = tmp_path / "results"
+    shutil.copytree(study["root"], root)
+    (root / "muscles/sub1.json").unlink()
+    out = tmp_path / "verify.json"
+    res = cli("verify", "--results", root, "--reference", reference, "--params",
+              study["params"], "--out", out)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1
+    assert "muscles/sub1.json" in res.stderr and "dvc repro" in res.stderr
+    assert not out.exists()
+    res = cli("verify", "--results", root, "--reference", tmp_path / "none.json")
+    assert res.returncode == 2 and "--update" in res.stderr
+
+
+def test_reference_digits(study, tmp_path):
+    ref = vf.refresh(study["root"], tmp_path / "r.json", study["config"])
+    lam = ref["quantities"]["trials.lambda_max"]
+    assert lam["significant_digits"] == 7                       # rtol 1e-4 → 4 + 3
+    assert all(float(f"{v:.7g}") == v for v in lam["figures"].values())
+    assert any(float(f"{v:.6g}") != v for v in lam["figures"].values())
+    assert ref["quantities"]["stats_published.F"]["significant_digits"] == 12
+    full = vf.refresh(study["root"], tmp_path / "f.json", study["config"], digits=17)
+    raw = json.loads((study["root"] / "stats/published.json").read_text())
+    assert (full["quantities"]["stats_published.F"]["figures"]["lambda_max:fatigue"]
+            == raw["lambda_max"]["effects"]["fatigue"]["F"])
