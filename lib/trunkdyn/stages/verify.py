@@ -75,57 +75,54 @@ class Quantity:
         object.__setattr__(self, "digits", min(17, digits))
 
 
-# Tolerances: how each was measured is in ARCHITECTURE.md, "Verifying a run".
-_LAMBDA = ("1e-6 input rounding: each sensor value moved uniformly within its printed 6th "
-           "decimal (tools/perturb_inputs.py, 2 draws of all 160 trials) moves λmax by up to "
-           "{m}; across CPU dispatch settings it moved by {d}")
+# Tolerances (ARCHITECTURE.md, "Verifying a run", has the measurements). The stability
+# figures: 3 × the largest deviation under the 1e-6 rounding of the sensor files
+# (tools/perturb_inputs.py, two draws of all 160 trials), rounded up to 1, 2 or 5 × 10^k;
+# across CPU dispatch settings they moved by 1e-14 at most. The muscle problem: Ipopt's tol
+# 1e-8 (muscle_forces.ipopt_tol) leaves the solution within 1.2e-7 of the tol-1e-10 one.
+_PERTURBED = "3 × the largest change under the 1e-6 rounding of the sensor files ({})"
+_SENS = _COHORT + ("sensitivity",)
 QUANTITIES: tuple[Quantity, ...] = (
-    Quantity("trials.lambda_max", "1/s", 1e-4, 0.0, _TRIAL, _LAMBDA, per="trial"),
+    Quantity("trials.lambda_max", "1/s", 2e-3, 0.0, _TRIAL,
+             _PERTURBED.format("3.6e-4; median 3e-7: neighbour choices change"), "trial"),
     Quantity("trials.delay", "samples", 0.0, 0.0, _TRIAL,
-             "an integer (AMI first minimum): unchanged by 1e-6 input rounding", "trial", True),
+             "an integer: no trial's changed under the 1e-6 rounding", "trial", True),
     Quantity("trials.dimension", "", 0.0, 0.0, _TRIAL,
-             "an integer (FNN): unchanged by 1e-6 input rounding", "trial", True),
-    Quantity("stats_synthetic.F", "", 1e-3, 0.0, _COHORT,
-             "F of the λmax ANOVA under the 1e-6 input rounding of the trials"),
-    Quantity("stats_synthetic.p", "", 1e-2, 1e-12, _COHORT,
-             "p of the λmax ANOVA under the 1e-6 input rounding of the trials"),
-    Quantity("stats_synthetic.means", "1/s", 1e-4, 0.0, _COHORT,
-             "means and SDs of λmax: as λmax"),
-    Quantity("stats_synthetic.posthoc", "", 1e-2, 1e-12, _COHORT,
-             "Tukey differences, q and p: as the ANOVA p"),
+             "an integer: no trial's changed under the 1e-6 rounding", "trial", True),
+    Quantity("stats_synthetic.F", "", 2e-2, 0.0, _COHORT, _PERTURBED.format("3.8e-3")),
+    Quantity("stats_synthetic.p", "", 5e-3, 0.0, _COHORT, _PERTURBED.format("1.5e-3")),
+    Quantity("stats_synthetic.means", "1/s", 2e-4, 0.0, _COHORT, _PERTURBED.format("4.5e-5")),
+    Quantity("stats_synthetic.posthoc", "", 1e-2, 1e-4, _COHORT,
+             _PERTURBED.format("2.1e-3; 1e-4 absolute for a difference near 0")),
     Quantity("stats_published.F", "", 1e-9, 0.0, (),
-             "sums of squares of 160 printed values: about 1e-15 of rounding; 1e-9 leaves "
-             "six orders of margin and is far below the printed 3 decimals"),
-    Quantity("stats_published.p", "", 1e-9, 0.0, (), "as F (p is a smooth function of F)"),
+             "160 printed values: OpenBLAS's kernels moved F by 2e-14; 1e-9 leaves five "
+             "orders of margin and is far below the printed 3 decimals"),
+    Quantity("stats_published.p", "", 1e-9, 0.0, (), "as F"),
     Quantity("stats_published.means", "1/s", 1e-9, 0.0, (), "as F"),
-    Quantity("stats_published.posthoc", "", 1e-9, 1e-12, (),
-             "as F; p of the studentized range by scipy's quadrature"),
-    Quantity("sensitivity.F", "", 1e-3, 0.0, _COHORT + ("sensitivity",),
-             "as stats_synthetic.F, for each of the 42 settings"),
-    Quantity("sensitivity.p", "", 1e-2, 1e-12, _COHORT + ("sensitivity",),
-             "as stats_synthetic.p, for each setting"),
-    Quantity("sensitivity.means", "1/s", 1e-4, 0.0, _COHORT + ("sensitivity",),
-             "mean λmax before and after fatigue per setting: as λmax"),
-    Quantity("sensitivity.outcome", "", 0.0, 0.0, _COHORT + ("sensitivity",),
-             "whether the fatigue effect survives, per setting and in all: a conclusion",
+    Quantity("stats_published.posthoc", "", 1e-9, 1e-12, (), "as F"),
+    Quantity("sensitivity.F", "", 5e-3, 0.0, _SENS, _PERTURBED.format("1.3e-3")),
+    Quantity("sensitivity.p", "", 2e-2, 0.0, _SENS, _PERTURBED.format("5.1e-3")),
+    Quantity("sensitivity.means", "1/s", 5e-5, 0.0, _SENS, _PERTURBED.format("1.6e-5")),
+    Quantity("sensitivity.outcome", "", 0.0, 0.0, _SENS,
+             "a conclusion (the fatigue effect survives): unchanged under the 1e-6 rounding",
              exact=True),
     Quantity("rest_lengths.rest_length_mm", "mm", 1e-9, 0.0, ("model",),
-             "closed-form statics (about 1e-15); 1e-9 as for the published statistics",
-             "subject"),
+             "closed-form statics: bit-identical across dispatch settings; 1e-9 as for "
+             "the published statistics", "subject"),
     Quantity("rest_lengths.standing_load_N", "N", 1e-9, 1e-9, ("model",),
              "as the rest lengths; 1e-9 N absolute for a zero shear", "subject"),
-    Quantity("muscle_forces.max_activation", "", 1e-4, 1e-6, _MUSCLES,
-             "Ipopt stops at a scaled KKT error of 1e-8 (muscle_forces.ipopt_tol); across CPU "
-             "dispatch settings activations moved by up to {d}", "subject"),
-    Quantity("muscle_forces.max_load_N", "N", 1e-4, 1e-6, _MUSCLES,
-             "S1 compression and shear: as the activations", "subject"),
-    Quantity("muscle_forces.objective_W", "W", 1e-6, 0.0, _MUSCLES,
-             "the minimised metabolic power, converged to Ipopt's tolerance 1e-8", "subject"),
+    Quantity("muscle_forces.max_activation", "", 1e-6, 1e-7, _MUSCLES,
+             "Ipopt tol 1e-8: 1.2e-7 (1.4e-8 absolute) from the tol-1e-10 solution; 2e-11 "
+             "across dispatch settings", "subject"),
+    Quantity("muscle_forces.max_load_N", "N", 1e-6, 1e-6, _MUSCLES,
+             "as the activations (6.6e-8 from the tol-1e-10 solution)", "subject"),
+    Quantity("muscle_forces.objective_W", "W", 1e-8, 0.0, _MUSCLES,
+             "Ipopt's tol 1e-8; 2e-12 from the tol-1e-10 solution", "subject"),
     Quantity("muscle_forces.status", "", 0.0, 0.0, _MUSCLES,
              "Ipopt's status, steps and failed steps: a conclusion", "subject", True),
-    Quantity("tables_6.value", "% or N", 1e-4, 0.01, _MUSCLES,
-             "printed to 2 decimals: one step (0.01) for a value near a rounding boundary, "
-             "plus the muscle-force tolerance", "subject"),
+    Quantity("tables_6.value", "% or N", 1e-6, 0.01, _MUSCLES,
+             "printed to 2 decimals: one step (0.01) for a value at a rounding boundary, "
+             "with the muscle-force tolerance", "subject"),
 )
 _BY_NAME = {q.name: q for q in QUANTITIES}
 
