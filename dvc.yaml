@@ -299,3 +299,35 @@ stages:
       - data/synthetic_cycles
     outs:
       - results/book
+
+  # ---- Verification -----------------------------------------------------------------------
+  verify:
+    # The key figures beside the committed reference, results/reference.json, within the
+    # tolerance of each quantity (lib/trunkdyn/stages/verify.py; ARCHITECTURE.md, "Verifying
+    # a run"); fails naming the first figure out of tolerance. Last: it also waits for the
+    # book. After a change of the science: `trunkdyn verify --update`, `dvc repro verify`,
+    # and commit results/reference.json with dvc.lock.
+    cmd: >-
+      trunkdyn verify --results results --reference results/reference.json
+      --params params.yaml --out results/verify.json
+    deps:
+      - results/reference.json
+      - lib/trunkdyn/stages/verify.py
+      - results/stability.nc
+      - results/stats/synthetic.json
+      - results/stats/published.json
+      - results/sensitivity.json
+      - results/rest_lengths
+      - results/muscles
+      - results/model/tables_6.csv
+      - results/book
+    params:
+      - synth
+      - preprocess
+      - stability
+      - cohort
+      - sensitivity
+      - model
+      - muscle_forces
+    outs:
+      - results/verify.json

@@ -116,7 +116,7 @@ def _edit(path, quantity, figure, fn):
 
 def test_a_perturbed_reference_makes_the_command_fail_naming_the_figure(cli, study, reference):
     figure = "S02/after_asymmetric_free_r2"
-    _edit(reference, "trials.lambda_max", figure, lambda v: v * (1 + 3e-4))
+    _edit(reference, "trials.lambda_max", figure, lambda v: v * (1 + 6e-3))
     res = _verify(cli, study, reference)
     assert res.returncode == 2
     assert res.stderr.count("\n") == 1
@@ -126,13 +126,14 @@ def test_a_perturbed_reference_makes_the_command_fail_naming_the_figure(cli, stu
 
 
 @pytest.mark.parametrize("quantity, figure, outside, inside", [
-    ("trials.lambda_max", "S02/after_asymmetric_free_r2", 3e-4, 3e-5),
-    ("stats_synthetic.F", "lambda_max:fatigue", 3e-3, 3e-4),
+    ("trials.lambda_max", "S02/after_asymmetric_free_r2", 6e-3, 6e-4),
+    ("stats_synthetic.F", "lambda_max:fatigue", 6e-2, 6e-3),
+    ("sensitivity.means", "n=3 Td=30 fit=0-1.5 s.mean_after", 2e-4, 2e-5),
     ("stats_published.F", "lambda_max:fatigue", 1e-8, 1e-10),
     ("stats_published.p", "lambda_max:task:pelvis", 1e-8, 1e-10),
     ("rest_lengths.rest_length_mm", "sub1/L4-L5", 1e-8, 1e-10),
-    ("muscle_forces.max_activation", "sub1/RA", 1e-3, 1e-5),
-    ("muscle_forces.objective_W", "sub1", 1e-5, 1e-7),
+    ("muscle_forces.max_activation", "sub1/RA", 1e-5, 3e-7),
+    ("muscle_forces.objective_W", "sub1", 1e-7, 1e-9),
 ])
 def test_tolerance_of_each_quantity(study, reference, quantity, figure, outside, inside):
     """A figure moved beyond its tolerance fails, naming it first; within it, passes with
@@ -207,11 +208,36 @@ def test_a_missing_output_is_one_line_and_writes_no_report(cli, study, reference
 def test_reference_digits(study, tmp_path):
     ref = vf.refresh(study["root"], tmp_path / "r.json", study["config"])
     lam = ref["quantities"]["trials.lambda_max"]
-    assert lam["significant_digits"] == 7                       # rtol 1e-4 → 4 + 3
-    assert all(float(f"{v:.7g}") == v for v in lam["figures"].values())
-    assert any(float(f"{v:.6g}") != v for v in lam["figures"].values())
+    assert lam["significant_digits"] == 6                       # rtol 2e-3 → 3 + 3
+    assert all(float(f"{v:.6g}") == v for v in lam["figures"].values())
+    assert any(float(f"{v:.5g}") != v for v in lam["figures"].values())
     assert ref["quantities"]["stats_published.F"]["significant_digits"] == 12
     full = vf.refresh(study["root"], tmp_path / "f.json", study["config"], digits=17)
     raw = json.loads((study["root"] / "stats/published.json").read_text())
     assert (full["quantities"]["stats_published.F"]["figures"]["lambda_max:fatigue"]
             == raw["lambda_max"]["effects"]["fatigue"]["F"])
+# ---- the committed reference ------------------------------------------------------------
+
+def test_committed_reference_is_of_the_committed_params_and_complete():
+    ref = json.loads(REFERENCE.read_text())
+    assert ref["params_sha256"] == vf.params_hashes(load_config(ROOT / "params.yaml"))
+    assert list(ref["quantities"]) == [q.name for q in vf.QUANTITIES]
+    q = ref["quantities"]
+    assert len(q["trials.lambda_max"]["figures"]) == 160
+    assert set(q["trials.delay"]["figures"]) == set(q["trials.lambda_max"]["figures"])
+    assert {k.split("/")[0] for k in q["muscle_forces.objective_W"]["figures"]} == {
+        f"sub{k}" for k in range(1, 6)}
+    assert len(q["sensitivity.F"]["figures"]) == 42
+    for quantity in vf.QUANTITIES:
+        assert q[quantity.name]["significant_digits"] == quantity.digits
+
+
+def test_verify_is_the_last_stage_and_reads_the_reference():
+    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    assert list(stages)[-1] == "verify"
+    stage = stages["verify"]
+    assert "results/reference.json" in stage["deps"] and "results/book" in stage["deps"]
+    assert stage["cmd"].split()[:2] == ["trunkdyn", "verify"]
+    assert set(stage["params"]) == set(vf.SECTIONS)
+    ignored = (ROOT / ".gitignore").read_text().splitlines()
+    assert "/results/*" in ignored and "!/results/reference.json" in ignored

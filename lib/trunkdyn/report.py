@@ -74,6 +74,7 @@ STAGE_CHAPTERS = {
     "notebook_06": 6,
     "notebook_07": 7,
     "book": 1,              # the HTML book of every chapter: the compendium's front matter
+    "verify": 1,            # the key figures beside the committed reference
 }
 
 #: The stages that write SYNTHETIC data (their dependants are marked in the study map).
