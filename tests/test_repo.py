@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -67,6 +68,18 @@ def test_dvc_pipeline_reduced(tmp_path):
     assert (repo / "results/muscles/sub1.nc").exists()
     assert (repo / "results/html/06_muscle_forces.html").exists()
     assert (repo / "results/book/index.html").exists()
+    # The last stage checked the reduced run against the full committed reference: the
+    # trials and quantities it shares, not what its reduced params.yaml changes.
+    assert first.stdout.rstrip().rfind("Running stage 'verify'") > first.stdout.rfind(
+        "Running stage 'book'")
+    checked = json.loads((repo / "results/verify.json").read_text())
+    assert checked["ok"] is True
+    q = checked["quantities"]
+    assert q["trials.lambda_max"]["compared"] == 32 and q["trials.delay"]["compared"] == 32
+    assert q["stats_published.F"]["compared"] == 7
+    assert q["rest_lengths.rest_length_mm"]["compared"] == 6
+    assert "cohort" in q["stats_synthetic.F"]["not_compared"]
+    assert "muscle_forces" in q["muscle_forces.objective_W"]["not_compared"]
     again = run(str(dvc), "repro")
     assert again.returncode == 0
     assert "Running stage" not in again.stdout, again.stdout

@@ -21,5 +21,6 @@ module              stage (``dvc.yaml``)                    command
 ``tables``          tables_6                                ``trunkdyn tables-6``
 ``notebook``        notebook_01 … notebook_07               ``trunkdyn notebook``
 ``book``            book                                    ``trunkdyn book``
+``verify``          verify (last)                           ``trunkdyn verify``
 ==================  ======================================  ===========================
 """
