@@ -26,6 +26,7 @@ stages:
       - data/synthetic/${item.subject}/${item.condition}_r1.exp
       - data/synthetic/${item.subject}/${item.condition}_r2.exp
       - lib/trunkdyn/io
+      - lib/trunkdyn/segments
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
       - lib/trunkdyn/stages/trials.py
@@ -66,8 +67,8 @@ stages:
       - results/stats/published.json
 
   sensitivity:
-    # lambda_max and the fatigue ANOVA for other n, Td and fit windows (Ch. 3, Discussion),
-    # from the series stored per trial.
+    # lambda_max and the fatigue ANOVA for other n, Td, fit windows, horizons and neighbour
+    # pools (Ch. 3, Discussion), from the series stored per trial.
     cmd: >-
       trunkdyn sensitivity --trials results/trials --out results/sensitivity.nc
       --summary results/sensitivity.json --params params.yaml
@@ -86,17 +87,17 @@ stages:
       - results/sensitivity.json
 
   notebook_01:
-    # Chapter 1: significance and the study map, parsed from this file. DVC refuses dvc.yaml
-    # as a dependency; a new stage needs its chapter in lib/trunkdyn/report.py (enforced by
-    # tests/test_report.py), which reruns this stage. After other edits of the pipeline:
-    # `dvc repro -f notebook_01`.
+    # Chapter 1: significance and the study map, DVC's own reading of this file. DVC refuses
+    # dvc.yaml as a dependency; a new stage needs its chapter in
+    # lib/trunkdyn/report/studymap.py (enforced by tests/test_report.py), which reruns this
+    # stage. After other edits of the pipeline: `dvc repro -f notebook_01`.
     cmd: >-
       trunkdyn notebook notebooks/01_significance_and_map.ipynb
       --out results/notebooks/01_significance_and_map.ipynb
       --html results/html/01_significance_and_map.html
     deps:
       - notebooks/01_significance_and_map.ipynb
-      - lib/trunkdyn/report.py
+      - lib/trunkdyn/report
       - lib/trunkdyn/notebook.py
     params:
       - cohort
@@ -127,12 +128,14 @@ stages:
       - notebooks/03_fatigue_stability.ipynb
       - lib/trunkdyn/notebook.py
       - lib/trunkdyn/io
+      - lib/trunkdyn/segments
       - lib/trunkdyn/kinematics.py
       - lib/trunkdyn/stability
       - lib/trunkdyn/stats.py
       - lib/trunkdyn/stages
       - data/published
       - data/synthetic/S01/before_symmetric_constrained_r1.exp
+      - tests/data/gait_small.c3d
       - results/stability.nc
       - results/stats/synthetic.json
       - results/stats/published.json
@@ -268,7 +271,7 @@ stages:
       --html results/html/07_conclusions.html
     deps:
       - notebooks/07_conclusions.ipynb
-      - lib/trunkdyn/report.py
+      - lib/trunkdyn/report
       - lib/trunkdyn/notebook.py
       - lib/trunkdyn/stats.py
       - results/stats/published.json
@@ -293,7 +296,7 @@ stages:
     cmd: trunkdyn book --notebooks results/notebooks --out results/book --data data
     deps:
       - results/notebooks
-      - lib/trunkdyn/book.py
+      - lib/trunkdyn/book
       - data/published
       - data/synthetic
       - data/synthetic_cycles
