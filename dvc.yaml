@@ -316,6 +316,7 @@ stages:
     deps:
       - results/reference.json
       - lib/trunkdyn/stages/verify.py
+      - lib/trunkdyn/stages/aggregate.py
       - results/stability.nc
       - results/stats/synthetic.json
       - results/stats/published.json

@@ -39,12 +39,23 @@ def _stability_nc(path, subjects):
 
 
 def _sensitivity_summary():
-    rows = [{"setting": k, "label": label, "fatigue_F": f, "fatigue_p": p,
-             "mean_before": 0.85, "mean_after": 0.92 + k / 100, "survives": p < 0.05}
-            for k, (label, f, p) in enumerate([("n=6 Td=30 fit=0-1.5 s", 24.1, 8.3e-4),
-                                               ("n=3 Td=30 fit=0-1.5 s", 3.2, 0.107)])]
-    return {"settings": 2, "fatigue_survives": 1, "survives_every_setting": False,
-            "default_matches_pipeline": True, "per_setting": rows}
+    """A summary in the layout of ``trunkdyn.sensitivity.summarize``: settings of n, Td,
+    fit window, horizon and neighbour pool, labelled by ``Setting.label``."""
+    from trunkdyn.sensitivity import Setting
+
+    settings = [(Setting(6, 30, 0.0, 1.5, 4.0, "all"), 24.1, 8.3e-4),
+                (Setting(3, 30, 0.0, 1.5, 4.0, "all"), 3.2, 0.107),
+                (Setting(6, 30, 0.0, 1.5, 2.0, "followable"), 19.7, 1.6e-3)]
+    rows = [{"setting": k, "label": s.label, "dim": s.dim, "delay_samples": s.delay,
+             "fit_s": [s.fit_start_s, s.fit_end_s], "horizon_s": s.horizon_s,
+             "neighbours": s.neighbours, "default": k == 0, "fatigue_F": f, "fatigue_p": p,
+             "df": [1, 1], "mean_before": 0.85, "mean_after": 0.92 + k / 100,
+             "direction": "after > before", "survives": p < 0.05}
+            for k, (s, f, p) in enumerate(settings)]
+    return {"synthetic": True, "trials": 32, "alpha": 0.05, "default_setting": rows[0]["label"],
+            "default_matches_pipeline": True, "settings": len(rows), "fatigue_survives": 2,
+            "survives_every_setting": False, "settings_where_lost": [rows[1]["label"]],
+            "per_setting": rows, "note": "SYNTHETIC DATA: sensitivity of the trunkdyn.synth cohort"}
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +113,7 @@ def test_refresh_then_verify_compares_every_quantity(cli, study, reference, tmp_
             assert entry["max_rel_deviation"] <= 0.01 * max(entry["rtol"], 1e-15) + 1e-16, name
     assert report["quantities"]["trials.lambda_max"]["compared"] == 32
     assert report["quantities"]["muscle_forces.max_activation"]["compared"] == 11
+    assert report["quantities"]["sensitivity.F"]["compared"] == 3
     text = _verify(cli, study, reference)
     assert text.returncode == 0 and "all within tolerance" in text.stdout
     assert "stats_published.F" in text.stdout
@@ -128,7 +140,8 @@ def test_a_perturbed_reference_makes_the_command_fail_naming_the_figure(cli, stu
 @pytest.mark.parametrize("quantity, figure, outside, inside", [
     ("trials.lambda_max", "S02/after_asymmetric_free_r2", 6e-3, 6e-4),
     ("stats_synthetic.F", "lambda_max:fatigue", 6e-2, 6e-3),
-    ("sensitivity.means", "n=3 Td=30 fit=0-1.5 s.mean_after", 2e-4, 2e-5),
+    ("sensitivity.means", "n=3 Td=30 fit=0-1.5 s h=4 s all.mean_after", 2e-4, 2e-5),
+    ("sensitivity.F", "n=6 Td=30 fit=0-1.5 s h=2 s followable.fatigue_F", 2e-2, 2e-3),
     ("stats_published.F", "lambda_max:fatigue", 1e-8, 1e-10),
     ("stats_published.p", "lambda_max:task:pelvis", 1e-8, 1e-10),
     ("rest_lengths.rest_length_mm", "sub1/L4-L5", 1e-8, 1e-10),
@@ -205,6 +218,62 @@ def test_a_missing_output_is_one_line_and_writes_no_report(cli, study, reference
     assert res.returncode == 2 and "--update" in res.stderr
 
 
+def test_json_has_ok_and_the_largest_deviation_of_every_quantity(cli, study, reference):
+    """--json: ``ok`` overall and per quantity, ``max_rel_deviation`` per quantity (None
+    for one not compared), and the deviation of a moved figure is the one reported."""
+    _edit(reference, "stats_published.means", "lambda_max:overall.mean", lambda v: v * (1 + 4e-10))
+    config = study["config"]
+    other = study["base"] / "other.yaml"
+    params = yaml.safe_load(study["params"].read_text())
+    params["sensitivity"] = {**params.get("sensitivity", {}), "grid": False}
+    other.write_text(yaml.safe_dump(params))
+    for path, skipped in ((study["params"], set()), (other, {"sensitivity"})):
+        res = _verify(cli, study, reference, "--json", "--params", path)
+        assert res.returncode == 0, res.stderr
+        report = json.loads(res.stdout)
+        assert report["ok"] is True
+        assert set(report["quantities"]) == {q.name for q in vf.QUANTITIES}
+        for name, entry in report["quantities"].items():
+            assert isinstance(entry["ok"], bool) and "max_rel_deviation" in entry, name
+            if name.split(".")[0] in skipped:
+                assert entry["max_rel_deviation"] is None and entry["not_compared"], name
+            else:
+                assert entry["max_rel_deviation"] >= 0.0, name
+        moved = report["quantities"]["stats_published.means"]
+        assert 3e-10 < moved["max_rel_deviation"] < 5e-10
+        assert moved["worst"] == "lambda_max:overall.mean"
+    assert config.sensitivity.grid
+
+
+def test_outputs_of_another_layout_name_the_file_and_the_stage(cli, study, reference, tmp_path):
+    """An output without an entry verify reads (a stage of another trunkdyn version), or
+    several missing, is one line naming every file, the stage to rerun and the
+    quantities; no traceback, no report."""
+    root = tmp_path / "results"
+    shutil.copytree(study["root"], root)
+    summ = json.loads((root / "sensitivity.json").read_text())
+    for row in summ["per_setting"]:
+        row["F"] = row.pop("fatigue_F")
+    (root / "sensitivity.json").write_text(json.dumps(summ))
+    (root / "stats/published.json").unlink()
+    out = tmp_path / "verify.json"
+    res = cli("verify", "--results", root, "--reference", reference, "--params",
+              study["params"], "--out", out)
+    assert res.returncode == 2 and res.stderr.count("\n") == 1, res.stderr
+    assert "Traceback" not in res.stderr and not out.exists()
+    err = res.stderr
+    assert "sensitivity.json: has no figures of sensitivity.F: the entry 'fatigue_F'" in err
+    assert "`dvc repro sensitivity`" in err and "[sensitivity.F]" in err
+    assert "stats/published.json: is missing: run `dvc repro` (stage stats_published)" in err
+    assert "[stats_published.F, stats_published.p, stats_published.means, " in err
+    # --update refuses the same outputs, leaving the reference as it was
+    before = reference.read_bytes()
+    res = cli("verify", "--results", root, "--reference", reference, "--params",
+              study["params"], "--update")
+    assert res.returncode == 2 and "stats/published.json: is missing" in res.stderr
+    assert reference.read_bytes() == before
+
+
 def test_reference_digits(study, tmp_path):
     ref = vf.refresh(study["root"], tmp_path / "r.json", study["config"])
     lam = ref["quantities"]["trials.lambda_max"]
@@ -218,18 +287,46 @@ def test_reference_digits(study, tmp_path):
             == raw["lambda_max"]["effects"]["fatigue"]["F"])
 # ---- the committed reference ------------------------------------------------------------
 
-def test_committed_reference_is_of_the_committed_params_and_complete():
+def test_committed_reference_covers_every_quantity_verify_compares():
+    """The committed reference holds every quantity of QUANTITIES at its digits, with the
+    figures params.yaml asks for: every trial of the cohort, every model subject, every
+    sensitivity setting (it is regenerated by `trunkdyn verify --update` after a full
+    `dvc repro`; these are its properties, not its values)."""
+    from trunkdyn.design import cells
+    from trunkdyn.sensitivity import settings
+
     ref = json.loads(REFERENCE.read_text())
-    assert ref["params_sha256"] == vf.params_hashes(load_config(ROOT / "params.yaml"))
+    config = load_config(ROOT / "params.yaml")
     assert list(ref["quantities"]) == [q.name for q in vf.QUANTITIES]
     q = ref["quantities"]
-    assert len(q["trials.lambda_max"]["figures"]) == 160
-    assert set(q["trials.delay"]["figures"]) == set(q["trials.lambda_max"]["figures"])
-    assert {k.split("/")[0] for k in q["muscle_forces.objective_W"]["figures"]} == {
-        f"sub{k}" for k in range(1, 6)}
-    assert len(q["sensitivity.F"]["figures"]) == 42
     for quantity in vf.QUANTITIES:
-        assert q[quantity.name]["significant_digits"] == quantity.digits
+        entry = q[quantity.name]
+        assert entry["figures"], quantity.name
+        assert entry["significant_digits"] == quantity.digits, quantity.name
+        assert entry["depends_on"] == list(quantity.depends_on), quantity.name
+    trials = {f"{s}/{f}_{t}_{p}_r{r}" for s in config.cohort.subjects for f, t, p, r in cells()
+              if f"{f}_{t}_{p}" in config.cohort.conditions}
+    for name in ("trials.lambda_max", "trials.delay", "trials.dimension"):
+        assert set(q[name]["figures"]) == trials, name
+    subjects = {f"sub{k}" for k in config.model.subjects}
+    for quantity in vf.QUANTITIES:
+        if quantity.per == "subject":
+            assert {k.split("/")[0] for k in q[quantity.name]["figures"]} == subjects
+    # The settings follow the sensitivity and stability sections: checked here when the
+    # reference is of params.yaml's (else the digest test below fails, naming them).
+    here = vf.params_hashes(config)
+    if all(ref["params_sha256"][s] == here[s] for s in ("sensitivity", "stability")):
+        labels = {s.label for s in settings(config.sensitivity, config.stability)}
+        for name in ("sensitivity.F", "sensitivity.p"):
+            assert {k.rsplit(".", 1)[0] for k in q[name]["figures"]} == labels, name
+
+
+def test_committed_reference_is_of_the_committed_params():
+    """The reference records the hash of each params.yaml section it was computed with;
+    they must be params.yaml's, or verify compares nothing that depends on the others.
+    After an edit of params.yaml: full `dvc repro`, then `trunkdyn verify --update`."""
+    ref = json.loads(REFERENCE.read_text())
+    assert ref["params_sha256"] == vf.params_hashes(load_config(ROOT / "params.yaml"))
 
 
 def test_verify_is_the_last_stage_and_reads_the_reference():

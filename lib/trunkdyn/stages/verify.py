@@ -129,19 +129,35 @@ _BY_NAME = {q.name: q for q in QUANTITIES}
 
 # --------------------------------------------------------------------------- the outputs
 
+#: The stage (dvc.yaml) that writes each output verify reads, by its path under results/.
+_WRITERS = {"stability.nc": "aggregate", "stats/synthetic.json": "stats_synthetic",
+            "stats/published.json": "stats_published", "sensitivity.json": "sensitivity",
+            "rest_lengths/": "rest_lengths", "muscles/": "muscle_forces",
+            "model/tables_6.csv": "tables_6"}
+
+
+def _writer(rel: str) -> str:
+    return next((stage for prefix, stage in _WRITERS.items() if rel.startswith(prefix)),
+                "its stage")
+
+
 class _Outputs:
-    """The stage outputs under ``root`` (``results/``), each read once."""
+    """The stage outputs under ``root`` (``results/``), each read once; ``read`` holds
+    the path last read (for the message when a figure is missing from it)."""
 
     def __init__(self, root, config: Config):
-        self.root, self.config, self._cache = Path(root), config, {}
+        self.root, self.config, self._cache, self.read = Path(root), config, {}, None
 
     def _path(self, rel: str) -> Path:
         path = self.root / rel
+        self.read = rel
         if not path.is_file():
-            raise InputError("is missing: run `dvc repro` (or its stage) first", source=str(path))
+            raise InputError(f"is missing: run `dvc repro` (stage {_writer(rel)}) first",
+                             source=str(path))
         return path
 
     def json(self, rel: str):
+        self.read = rel
         if rel not in self._cache:
             try:
                 self._cache[rel] = json.loads(self._path(rel).read_text(encoding="utf-8"))
@@ -151,6 +167,7 @@ class _Outputs:
 
     def trials(self):
         """The tidy per-trial table of ``stability.nc``, checked to hold the cohort."""
+        self.read = "stability.nc"
         if "trials" not in self._cache:
             from .aggregate import dataset_to_trials
 
@@ -168,6 +185,7 @@ class _Outputs:
         return self._cache["trials"]
 
     def tables(self) -> list[dict]:
+        self.read = "model/tables_6.csv"
         if "tables" not in self._cache:
             lines = self._path("model/tables_6.csv").read_text(encoding="utf-8").splitlines()
             self._cache["tables"] = list(csv.DictReader(
@@ -248,7 +266,21 @@ def _number(text: str) -> bool:
 
 
 def _figures(out: _Outputs, q: Quantity) -> dict:
-    """The current figures of one quantity, ``name → value``."""
+    """The current figures of one quantity, ``name → value``; InputError naming the file
+    if it is missing, or if it lacks an entry the quantity reads (an output of another
+    trunkdyn version: its stage reruns it)."""
+    try:
+        return _read_figures(out, q)
+    except (KeyError, IndexError, TypeError, ValueError, AttributeError) as exc:
+        if isinstance(exc, InputError):
+            raise
+        what = f"the entry {exc.args[0]!r}" if isinstance(exc, KeyError) else f"({exc})"
+        raise InputError(f"has no figures of {q.name}: {what} is missing or malformed; "
+                         f"rerun `dvc repro {_writer(out.read or '')}`",
+                         source=str(out.root / (out.read or ""))) from None
+
+
+def _read_figures(out: _Outputs, q: Quantity) -> dict:
     group, what = q.name.split(".", 1)
     if group == "trials":
         return _trial_figures(out, what, float if what == "lambda_max" else int)
@@ -263,9 +295,21 @@ def _figures(out: _Outputs, q: Quantity) -> dict:
 
 def collect(results_dir, config: Config, names=None) -> dict:
     """``{quantity: {figure: value}}`` of the outputs under ``results_dir`` (for the
-    configuration's trials and model subjects); InputError if an output is missing."""
+    configuration's trials and model subjects). An output missing, or without the
+    entries a quantity reads, is one InputError naming every such file and the
+    quantities it holds (no figure is compared before all can be)."""
     out = _Outputs(results_dir, config)
-    return {q.name: _figures(out, q) for q in QUANTITIES if names is None or q.name in names}
+    figures, problems = {}, {}
+    for q in QUANTITIES:
+        if names is not None and q.name not in names:
+            continue
+        try:
+            figures[q.name] = _figures(out, q)
+        except InputError as exc:
+            problems.setdefault(str(exc), []).append(q.name)
+    if problems:
+        raise InputError("; ".join(f"{msg} [{', '.join(qs)}]" for msg, qs in problems.items()))
+    return figures
 
 
 # --------------------------------------------------------------------------- the reference
