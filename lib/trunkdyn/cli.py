@@ -24,6 +24,7 @@ from pathlib import Path
 from . import __version__
 from .cli_recording import (ANGLES_HELP, add_neighbours_option, add_recording_options, args_angles,
                             recording_kwargs, run_angles, trial_text)
+from .cli_verify import VERIFY_HELP, args_verify, run_verify
 from .errors import InputError, TrunkdynError
 
 __all__ = ["main", "build_parser", "COMMANDS"]
@@ -480,25 +481,6 @@ def _run_params(args):
     return config.model_dump(mode="json"), text.rstrip("\n")
 
 
-def _args_verify(p):
-    p.add_argument("--results", default="results", help="directory of the stage outputs")
-    p.add_argument("--reference", default="results/reference.json", help="the reference (git)")
-    _add_params(p, "cohort, synth, preprocess, stability, sensitivity, model, muscle_forces")
-    p.add_argument("--out", default=None, help="write the comparison (JSON) here")
-    p.add_argument("--update", nargs="?", type=int, const=0, metavar="DIGITS",
-                   help="refresh the reference from the outputs (DIGITS: significant digits)")
-
-
-def _run_verify(args):
-    from .stages.verify import VerificationError, run
-
-    report, text = run(args.results, args.reference, _config(args), update=args.update, out=args.out)
-    if not report.get("ok", True):      # the table on stdout, the first failure on stderr
-        print(json.dumps(report, indent=2) if args.json else text)
-        raise VerificationError(report["first_failure"])
-    return report, text
-
-
 #: Every command: name → (help, options, run). ``run(args)`` returns (payload, text).
 COMMANDS = {
     "synth": ("write the SYNTHETIC cohort as sensor exports (+ truth.csv)", _args_synth, _run_synth),
@@ -532,7 +514,7 @@ COMMANDS = {
                  _args_tables_6, _run_tables_6),
     "cohort": ("analyse every trial of a directory (parallel, Dask), ANOVA of λmax",
                _args_cohort, _run_cohort),
-    "verify": ("the key figures beside results/reference.json", _args_verify, _run_verify),
+    "verify": (VERIFY_HELP, args_verify, run_verify),
     "params": ("print the study parameters (the defaults, or --params checked and completed) "
                "as a commented params.yaml", _args_params, _run_params),
 }
