@@ -302,7 +302,6 @@ def test_committed_reference_covers_every_quantity_verify_compares():
     for quantity in vf.QUANTITIES:
         entry = q[quantity.name]
         assert entry["figures"], quantity.name
-        assert entry["significant_digits"] == quantity.digits, quantity.name
         assert entry["depends_on"] == list(quantity.depends_on), quantity.name
     trials = {f"{s}/{f}_{t}_{p}_r{r}" for s in config.cohort.subjects for f, t, p, r in cells()
               if f"{f}_{t}_{p}" in config.cohort.conditions}
@@ -319,6 +318,17 @@ def test_committed_reference_covers_every_quantity_verify_compares():
         labels = {s.label for s in settings(config.sensitivity, config.stability)}
         for name in ("sensitivity.F", "sensitivity.p"):
             assert {k.rsplit(".", 1)[0] for k in q[name]["figures"]} == labels, name
+
+
+def test_committed_reference_is_written_at_the_stated_digits():
+    """Each quantity's figures at the significant digits its tolerance implies (three
+    beyond what it resolves); a changed tolerance needs `trunkdyn verify --update`."""
+    q = json.loads(REFERENCE.read_text())["quantities"]
+    for quantity in vf.QUANTITIES:
+        assert q[quantity.name]["significant_digits"] == quantity.digits, quantity.name
+        d = quantity.digits
+        assert all(float(f"{v:.{d}g}") == v for v in q[quantity.name]["figures"].values()
+                   if isinstance(v, float)), quantity.name
 
 
 def test_committed_reference_is_of_the_committed_params():

@@ -14,7 +14,9 @@ full precision with ``trunkdyn verify --update 17 --reference REF``). ARCHITECTU
 "Verifying a run", lists what two draws gave and the tolerances taken from them.
 
 Usage: python tools/perturb_inputs.py --out /tmp/perturbed --seed 1 [--raw data/synthetic]
-[--results results] [--params params.yaml] [--workers 2]
+[--results results] [--params params.yaml] [--workers 2] [--no-sensitivity]
+
+(``tools/dispatch_figures.py compare`` compares two such directories without a reference.)
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ import numpy as np
 
 def _perturbed_trial(job, raw: Path, out: Path, seed: int, params) -> str:
     from trunkdyn.config import load_config
-    from trunkdyn.io import read_recording, write_netcdf
+    from trunkdyn.io import write_netcdf
+    from trunkdyn.segments import read_recording
     from trunkdyn.stages.trials import analyze_recording
 
     subject, trial, index = job
@@ -54,6 +57,8 @@ def main(argv=None) -> None:
     ap.add_argument("--results", type=Path, default=Path("results"))
     ap.add_argument("--params", default="params.yaml")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--no-sensitivity", action="store_true",
+                    help="skip the sensitivity stage (the longest): trials and ANOVA only")
     args = ap.parse_args(argv)
 
     from trunkdyn.config import load_config
@@ -73,10 +78,13 @@ def main(argv=None) -> None:
             print(f"{k}/{len(jobs)} {path}", flush=True)
     aggregate(args.out / "trials", args.out / "stability.nc", config.cohort)
     stats(args.out / "stability.nc", args.out / "stats" / "synthetic.json")
-    sensitivity(args.out / "trials", args.out / "sensitivity.nc", args.out / "sensitivity.json",
-                config, workers=args.workers)
+    if not args.no_sensitivity:
+        sensitivity(args.out / "trials", args.out / "sensitivity.nc",
+                    args.out / "sensitivity.json", config, workers=args.workers)
     for rel in ("stats/published.json", "rest_lengths", "muscles", "model"):
         src, dst = args.results / rel, args.out / rel
+        if not src.exists():
+            continue
         if src.is_dir():
             shutil.copytree(src, dst, dirs_exist_ok=True)
         else:

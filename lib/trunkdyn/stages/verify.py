@@ -77,23 +77,26 @@ class Quantity:
 
 # Tolerances (ARCHITECTURE.md, "Verifying a run", has the measurements). The stability
 # figures: 3 × the largest deviation under the 1e-6 rounding of the sensor files
-# (tools/perturb_inputs.py, two draws of all 160 trials), rounded up to 1, 2 or 5 × 10^k;
-# across CPU dispatch settings they moved by 1e-14 at most. The muscle problem: Ipopt's tol
+# (tools/perturb_inputs.py, two draws of all 160 trials; trials and ANOVA re-measured with
+# Rosenstein's all-neighbour pool, the default), rounded up to 1, 2 or 5 × 10^k; across
+# CPU dispatch settings they moved by 4e-11 at most (tools/dispatch_figures.py). The muscle problem: Ipopt's tol
 # 1e-8 (muscle_forces.ipopt_tol) leaves the solution within 1.2e-7 of the tol-1e-10 one.
 _PERTURBED = "3 × the largest change under the 1e-6 rounding of the sensor files ({})"
 _SENS = _COHORT + ("sensitivity",)
 QUANTITIES: tuple[Quantity, ...] = (
     Quantity("trials.lambda_max", "1/s", 2e-3, 0.0, _TRIAL,
-             _PERTURBED.format("3.6e-4; median 3e-7: neighbour choices change"), "trial"),
+             _PERTURBED.format("3.3e-4; median 3.5e-7: neighbour choices change"), "trial"),
     Quantity("trials.delay", "samples", 0.0, 0.0, _TRIAL,
              "an integer: no trial's changed under the 1e-6 rounding", "trial", True),
     Quantity("trials.dimension", "", 0.0, 0.0, _TRIAL,
              "an integer: no trial's changed under the 1e-6 rounding", "trial", True),
-    Quantity("stats_synthetic.F", "", 2e-2, 0.0, _COHORT, _PERTURBED.format("3.8e-3")),
-    Quantity("stats_synthetic.p", "", 5e-3, 0.0, _COHORT, _PERTURBED.format("1.5e-3")),
-    Quantity("stats_synthetic.means", "1/s", 2e-4, 0.0, _COHORT, _PERTURBED.format("4.5e-5")),
-    Quantity("stats_synthetic.posthoc", "", 1e-2, 1e-4, _COHORT,
-             _PERTURBED.format("2.1e-3; 1e-4 absolute for a difference near 0")),
+    Quantity("stats_synthetic.F", "", 2e-2, 1e-3, _COHORT,
+             _PERTURBED.format("3.5e-3 where F > 0.05; 1e-3 absolute for an F near 0: the "
+                               "pelvis F of 4e-4 moved by 1.4e-5, 3.5 %")),
+    Quantity("stats_synthetic.p", "", 1e-2, 0.0, _COHORT, _PERTURBED.format("2.0e-3")),
+    Quantity("stats_synthetic.means", "1/s", 2e-4, 0.0, _COHORT, _PERTURBED.format("4.4e-5")),
+    Quantity("stats_synthetic.posthoc", "", 5e-2, 1e-4, _COHORT,
+             _PERTURBED.format("8.5e-3, a q of 0.09; 1e-4 absolute for a difference near 0")),
     Quantity("stats_published.F", "", 1e-9, 0.0, (),
              "160 printed values: OpenBLAS's kernels moved F by 2e-14; 1e-9 leaves five "
              "orders of margin and is far below the printed 3 decimals"),
