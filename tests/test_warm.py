@@ -100,6 +100,23 @@ def test_fingerprint_follows_the_source_files(tmp_path, monkeypatch):
     assert warm.fingerprint() != before
 
 
+def test_fingerprint_follows_the_cpu_dispatch_environment(monkeypatch):
+    """A server keeps the SIMD, libm and BLAS code it started with: a client under another
+    dispatch setting gets its own."""
+    for name in warm.DISPATCH_ENV:
+        monkeypatch.delenv(name, raising=False)
+    before = warm.fingerprint()
+    monkeypatch.setenv("GLIBC_TUNABLES", "glibc.cpu.hwcaps=-AVX2,-FMA")
+    tuned = warm.fingerprint()
+    assert tuned != before
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Sandybridge")
+    assert warm.fingerprint() not in (before, tuned)
+    monkeypatch.setenv("TRUNKDYN_UNRELATED", "1")
+    monkeypatch.delenv("GLIBC_TUNABLES")
+    monkeypatch.delenv("OPENBLAS_CORETYPE")
+    assert warm.fingerprint() == before
+
+
 def test_no_server_means_the_command_runs_itself(monkeypatch, tmp_path):
     """When the socket directory cannot be used, run() declines and main() computes."""
     def refuse(fp=None):

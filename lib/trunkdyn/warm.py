@@ -15,9 +15,11 @@ cache (benchmarks/README.md); analysing its two trials takes a fraction of a sec
   exactly as :func:`trunkdyn.cli.main` would, writing straight to the client's terminal
   or files; the client exits with the child's status. A client that is interrupted
   takes its child with it (the child's process group is killed).
-- The socket's name is a fingerprint of the interpreter, the environment's packages and
-  every source file of trunkdyn (size and modification time): after an edit, a client
-  starts a fresh server, and the old one exits when idle (:data:`IDLE_S`).
+- The socket's name is a fingerprint of the interpreter, the environment's packages,
+  every source file of trunkdyn (size and modification time) and the variables that
+  choose numerical code at process start (:data:`DISPATCH_ENV`): after an edit, or under
+  another CPU dispatch setting, a client starts a fresh server, and the old one exits
+  when idle (:data:`IDLE_S`).
 
 Results are byte-identical to a command run on its own (the same code computes them;
 tested). Eligible: the commands of :data:`COMMANDS`, when the command runs as a DVC stage
@@ -43,8 +45,8 @@ import threading
 import time
 from pathlib import Path
 
-__all__ = ["COMMANDS", "ENV_WARM", "IDLE_S", "enabled", "fingerprint", "socket_path",
-           "run", "serve"]
+__all__ = ["COMMANDS", "DISPATCH_ENV", "ENV_WARM", "IDLE_S", "enabled", "fingerprint",
+           "socket_path", "run", "serve"]
 
 #: Commands run warm: the per-subject × condition stage (80 in the study).
 COMMANDS = frozenset({"trials"})
@@ -72,12 +74,25 @@ def enabled(command: str, environ=None) -> bool:
     return flag == "1" or bool(env.get("DVC_STAGE"))
 
 
+#: Environment variables read once, at process start, that choose which numerical code
+#: runs (SIMD loops, libm variants, BLAS kernels, threads): a forked child keeps the
+#: server's, so a client with other values needs its own server (ARCHITECTURE.md,
+#: "Verifying a run": rerunning under another CPU dispatch setting).
+DISPATCH_ENV = ("NPY_DISABLE_CPU_FEATURES", "NPY_ENABLE_CPU_FEATURES", "GLIBC_TUNABLES",
+                "OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS",
+                "MKL_NUM_THREADS", "NUMBA_CPU_NAME", "NUMBA_CPU_FEATURES", "NUMBA_OPT",
+                "LD_PRELOAD", "LD_LIBRARY_PATH")
+
+
 def fingerprint() -> str:
-    """Hash of the interpreter, its installed packages and trunkdyn's source files
-    (path, size, modification time): a server serves only the code it has loaded."""
+    """Hash of the interpreter, its installed packages, trunkdyn's source files (path,
+    size, modification time) and the :data:`DISPATCH_ENV` variables: a server serves only
+    the code it has loaded, with the numerical code paths it started with."""
     h = hashlib.sha256()
     h.update(sys.executable.encode())
     h.update(sys.version.encode())
+    for name in DISPATCH_ENV:
+        h.update(f"{name}={os.environ.get(name)}\0".encode())
     for p in sorted({Path(sys.prefix) / "pyvenv.cfg", *map(Path, sys.path)}):
         try:
             st = p.stat()
