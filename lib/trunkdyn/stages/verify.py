@@ -79,8 +79,9 @@ class Quantity:
 # figures: 3 × the largest deviation under the 1e-6 rounding of the sensor files
 # (tools/perturb_inputs.py, two draws of all 160 trials; trials and ANOVA re-measured with
 # Rosenstein's all-neighbour pool, the default), rounded up to 1, 2 or 5 × 10^k; across
-# CPU dispatch settings they moved by 4e-11 at most (tools/dispatch_figures.py). The muscle problem: Ipopt's tol
-# 1e-8 (muscle_forces.ipopt_tol) leaves the solution within 1.2e-7 of the tol-1e-10 one.
+# CPU dispatch settings they moved by 4e-11 at most (tools/dispatch_figures.py). The
+# muscle problem: Ipopt's tol 1e-8 (muscle_forces.ipopt_tol) leaves the solution within
+# 1.2e-7 of the tol-1e-10 one.
 _PERTURBED = "3 × the largest change under the 1e-6 rounding of the sensor files ({})"
 _SENS = _COHORT + ("sensitivity",)
 QUANTITIES: tuple[Quantity, ...] = (
