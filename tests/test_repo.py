@@ -75,7 +75,19 @@ def test_dvc_pipeline_reduced(tmp_path):
     checked = json.loads((repo / "results/verify.json").read_text())
     assert checked["ok"] is True
     q = checked["quantities"]
-    assert q["trials.lambda_max"]["compared"] == 32 and q["trials.delay"]["compared"] == 32
+    from trunkdyn.config import load_config
+    from trunkdyn.stages.verify import params_hashes
+
+    # The reference is refreshed after a full `dvc repro` (`trunkdyn verify --update`);
+    # until then a changed trial section is reported, not compared (and the digest test
+    # of tests/test_verify.py fails).
+    ref = json.loads((ROOT / "results/reference.json").read_text())["params_sha256"]
+    here = params_hashes(load_config(repo / "params.yaml"))
+    stale = [s for s in ("synth", "preprocess", "stability") if ref[s] != here[s]]
+    if stale:
+        assert all(s in q["trials.lambda_max"]["not_compared"] for s in stale)
+    else:
+        assert q["trials.lambda_max"]["compared"] == 32 and q["trials.delay"]["compared"] == 32
     assert q["stats_published.F"]["compared"] == 7
     assert q["rest_lengths.rest_length_mm"]["compared"] == 6
     assert "cohort" in q["stats_synthetic.F"]["not_compared"]
