@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -108,6 +109,33 @@ def test_dvc_pipeline_reduced(tmp_path):
     _check_reruns(repo, dvc, run, STUDY_TARGETS)
 
 
+def _check_verify(repo, first) -> None:
+    """The last stage checked the reduced run against the full committed reference: the
+    trials and quantities it shares, not what its reduced params.yaml changes."""
+    assert first.stdout.rstrip().rfind("Running stage 'verify'") > first.stdout.rfind(
+        "Running stage 'book'")
+    checked = json.loads((repo / "results/verify.json").read_text())
+    assert checked["ok"] is True
+    q = checked["quantities"]
+    from trunkdyn.config import load_config
+    from trunkdyn.stages.verify import params_hashes
+
+    # The reference is refreshed after a full `dvc repro` (`trunkdyn verify --update`);
+    # until then a changed trial section is reported, not compared (and the digest test
+    # of tests/test_verify.py fails).
+    ref = json.loads((ROOT / "results/reference.json").read_text())["params_sha256"]
+    here = params_hashes(load_config(repo / "params.yaml"))
+    stale = [s for s in ("synth", "preprocess", "stability") if ref[s] != here[s]]
+    if stale:
+        assert all(s in q["trials.lambda_max"]["not_compared"] for s in stale)
+    else:
+        assert q["trials.lambda_max"]["compared"] == 32 and q["trials.delay"]["compared"] == 32
+    assert q["stats_published.F"]["compared"] == 7
+    assert q["rest_lengths.rest_length_mm"]["compared"] == 6
+    assert "cohort" in q["stats_synthetic.F"]["not_compared"]
+    assert "muscle_forces" in q["muscle_forces.objective_W"]["not_compared"]
+
+
 @pytest.mark.slow
 def test_dvc_pipeline_every_stage(tmp_path):
     """`dvc repro` of the whole pipeline, notebooks and book included, on two subjects
@@ -118,6 +146,7 @@ def test_dvc_pipeline_every_stage(tmp_path):
     assert (repo / "results/html/03_fatigue_stability.html").exists()
     assert (repo / "results/html/06_muscle_forces.html").exists()
     assert (repo / "results/book/index.html").exists()
+    _check_verify(repo, first)
     _check_reruns(repo, dvc, run, ())
 
 
@@ -299,7 +328,8 @@ def test_pickle_detector(tmp_path):
 
 def test_results_readme_is_tracked_and_names_every_stage_output():
     """results/ is git-ignored except results/README.md, which names every output path of
-    dvc.yaml under results/ and the stage that writes it; no stage has results/ itself as
+    dvc.yaml under results/ and the stage that writes it, and results/reference.json
+    (verify's reference of the key figures); no stage has results/ itself as
     an output (a tracked file inside a DVC output directory would clash with it)."""
     text = (ROOT / "results" / "README.md").read_text(encoding="utf-8")
     stages = {n: s.get("do", s) for n, s in
@@ -324,8 +354,8 @@ def test_results_readme_is_tracked_and_names_every_stage_output():
     def ignored(path):
         return subprocess.run([git, "check-ignore", "-q", path], cwd=ROOT).returncode == 0
 
-    assert not ignored("results/README.md")
+    assert not ignored("results/README.md") and not ignored("results/reference.json")
     assert ignored("results/stability.nc") and ignored("results/book/index.html")
     tracked = subprocess.run([git, "ls-files", "results"], cwd=ROOT, capture_output=True,
                              text=True, check=True).stdout.split()
-    assert tracked == ["results/README.md"]
+    assert tracked == ["results/README.md", "results/reference.json"]

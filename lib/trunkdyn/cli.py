@@ -24,6 +24,7 @@ from pathlib import Path
 from . import __version__
 from .cli_recording import (ANGLES_HELP, add_neighbours_option, add_recording_options, args_angles,
                             recording_kwargs, run_angles, trial_text)
+from .cli_verify import VERIFY_HELP, args_verify, run_verify
 from .errors import InputError, TrunkdynError
 
 __all__ = ["main", "build_parser", "COMMANDS"]
@@ -513,6 +514,7 @@ COMMANDS = {
                  _args_tables_6, _run_tables_6),
     "cohort": ("analyse every trial of a directory (parallel, Dask), ANOVA of λmax",
                _args_cohort, _run_cohort),
+    "verify": (VERIFY_HELP, args_verify, run_verify),
     "params": ("print the study parameters (the defaults, or --params checked and completed) "
                "as a commented params.yaml", _args_params, _run_params),
 }
