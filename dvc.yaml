@@ -14,6 +14,27 @@ stages:
     outs:
       - data/synthetic
 
+  trial_inputs:
+    # The code and parameters of the per-trial stages, listed once: its output changes
+    # exactly when one of them does (lib/trunkdyn/stages/fingerprint.py), so the 80 trials
+    # stages below need not list them (each listing costs DVC time on every run).
+    cmd: >-
+      trunkdyn fingerprint lib/trunkdyn/io lib/trunkdyn/segments lib/trunkdyn/kinematics.py
+      lib/trunkdyn/stability lib/trunkdyn/stages/trials.py --sections preprocess stability
+      --params params.yaml --out results/trial_inputs.json
+    deps:
+      - lib/trunkdyn/io
+      - lib/trunkdyn/segments
+      - lib/trunkdyn/kinematics.py
+      - lib/trunkdyn/stability
+      - lib/trunkdyn/stages/trials.py
+      - lib/trunkdyn/stages/fingerprint.py
+    params:
+      - preprocess
+      - stability
+    outs:
+      - results/trial_inputs.json
+
   trials:
     # One stage per subject x condition; each caches its two replicates' results.
     matrix:
@@ -25,14 +46,7 @@ stages:
     deps:
       - data/synthetic/${item.subject}/${item.condition}_r1.exp
       - data/synthetic/${item.subject}/${item.condition}_r2.exp
-      - lib/trunkdyn/io
-      - lib/trunkdyn/segments
-      - lib/trunkdyn/kinematics.py
-      - lib/trunkdyn/stability
-      - lib/trunkdyn/stages/trials.py
-    params:
-      - preprocess
-      - stability
+      - results/trial_inputs.json
     outs:
       - results/trials/${item.subject}/${item.condition}_r1.nc
       - results/trials/${item.subject}/${item.condition}_r2.nc

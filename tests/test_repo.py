@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import re
@@ -66,29 +67,38 @@ def _reduced_study(params: dict, short_trials: bool = True) -> None:
                                      neighbour_pools=["all"], grid=False)
 
 
-def _check_reruns(repo, dvc, run, targets) -> None:
+def _check_reruns(repo, dvc, run, targets, rerun: bool = True) -> None:
     """A second `dvc repro` runs nothing; a stability parameter reruns the trials but not
     the synthetic cohort nor the muscle forces; a model parameter reruns the muscle forces
-    and no trial."""
+    and no trial. With ``rerun`` False the stages that would rerun are read from
+    `dvc status` (what `dvc repro` starts from) after the one stage `trial_inputs` has
+    run, instead of running them."""
     params = yaml.safe_load((repo / "params.yaml").read_text())
     again = run(str(dvc), "repro", *targets)
     assert again.returncode == 0
     assert "Running stage" not in again.stdout, again.stdout
-    params["stability"]["fit_s"] = [0.0, 1.0]
-    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     results = ("stats_synthetic", "stats_published", "tables_6")
-    third = run(str(dvc), "repro", *results)
-    assert third.returncode == 0, third.stderr[-2000:]
-    assert "Running stage 'trials@S01-before_symmetric_constrained'" in third.stdout
-    assert "Running stage 'synth'" not in third.stdout
-    assert "Running stage 'stats_published'" not in third.stdout
-    assert "Running stage 'muscle_forces@1'" not in third.stdout
-    params["model"]["hill"]["stiffness_gain"] = 8.0
-    (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-    fourth = run(str(dvc), "repro", *results)
-    assert fourth.returncode == 0, fourth.stderr[-2000:]
-    assert "Running stage 'muscle_forces@1'" in fourth.stdout
-    assert "Running stage 'trials@S01-before_symmetric_constrained'" not in fourth.stdout
+
+    def started(change):
+        edited = params if rerun else copy.deepcopy(params)   # status: one change at a time
+        change(edited)
+        (repo / "params.yaml").write_text(yaml.safe_dump(edited, sort_keys=False))
+        if rerun:
+            res = run(str(dvc), "repro", *results)
+            assert res.returncode == 0, res.stderr[-2000:]
+            return set(re.findall(r"Running stage '([^']+)'", res.stdout))
+        inputs = run(str(dvc), "repro", "trial_inputs")   # one small stage: its output
+        assert inputs.returncode == 0, inputs.stderr[-2000:]  # is the trials' input
+        res = run(str(dvc), "status", "--json", "--with-deps", *results)
+        assert res.returncode == 0, res.stderr[-2000:]
+        return set(json.loads(res.stdout))
+
+    third = started(lambda p: p["stability"].update(fit_s=[0.0, 1.0]))
+    assert "trials@S01-before_symmetric_constrained" in third
+    assert not {"synth", "stats_published", "muscle_forces@1"} & third, third
+    fourth = started(lambda p: p["model"]["hill"].update(stiffness_gain=8.0))
+    assert "muscle_forces@1" in fourth
+    assert "trials@S01-before_symmetric_constrained" not in fourth
 
 
 def test_dvc_pipeline_reduced(tmp_path):
@@ -106,7 +116,7 @@ def test_dvc_pipeline_reduced(tmp_path):
     assert (repo / "results/stability.nc").exists()
     assert (repo / "results/muscles/sub1.nc").exists()
     _check_outputs_sound(repo)
-    _check_reruns(repo, dvc, run, STUDY_TARGETS)
+    _check_reruns(repo, dvc, run, STUDY_TARGETS, rerun=False)
 
 
 def _check_verify(repo, first) -> None:

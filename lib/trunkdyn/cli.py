@@ -24,6 +24,7 @@ from pathlib import Path
 from . import __version__
 from .cli_recording import (ANGLES_HELP, add_neighbours_option, add_recording_options, args_angles,
                             recording_kwargs, run_angles, trial_text)
+from .cli_fingerprint import FINGERPRINT_HELP, args_fingerprint, run_fingerprint
 from .cli_verify import VERIFY_HELP, args_verify, run_verify
 from .errors import InputError, TrunkdynError
 
@@ -514,6 +515,7 @@ COMMANDS = {
                  _args_tables_6, _run_tables_6),
     "cohort": ("analyse every trial of a directory (parallel, Dask), ANOVA of λmax",
                _args_cohort, _run_cohort),
+    "fingerprint": (FINGERPRINT_HELP, args_fingerprint, run_fingerprint),
     "verify": (VERIFY_HELP, args_verify, run_verify),
     "params": ("print the study parameters (the defaults, or --params checked and completed) "
                "as a commented params.yaml", _args_params, _run_params),

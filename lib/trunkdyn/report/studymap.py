@@ -32,6 +32,7 @@ CHAPTER_TITLES = {
 #: stage missing here is shown without a chapter (and fails tests/test_report.py).
 STAGE_CHAPTERS = {
     "synth": 3,             # the SYNTHETIC cohort in Chapter 3's design
+    "trial_inputs": 3,      # the code and parameters of the per-trial stages
     "trials": 3,            # λmax per trial (Ch. 3 "Analysis")
     "aggregate": 3,
     "stats_synthetic": 3,   # Table 3.2's ANOVA of the SYNTHETIC cohort
