@@ -108,6 +108,10 @@ model:
     stress_Pa: 460000.0      # Pa, maximal muscle stress (eq. 5.10: 46 N/cm^2; Gardner-Morse et al. 1995)
     stiffness_gain: 10.0     # eq. 5.10 q, dimensionless (Cholewicki & McGill 1996)
     damping_gain_s: 0.5      # s, eq. 5.10 c (slope of Hill's 1938 force-velocity curve)
+    # width w of the smooth clamp g+ = (g + sqrt(g^2 + w^2))/2 of eq. 5.10's factor g = 1 +
+    # q*strain + c*rate, so that no muscle pushes (trunkdyn fix; 0: eq. 5.10 as printed,
+    # negative tension below 10 % shortening)
+    slack_width: 0.01
   # posture at which the disc springs are unloaded (rest lengths, eqs. 5.7-5.9), per subject
   # 1-5: cycle_start (the cycle's first posture), upright (Appendix C's) or mean (the
   # cycle's mean posture). With upright, subjects 1 and 3 are infeasible at the start of the
@@ -116,6 +120,10 @@ model:
   # subject 2 is infeasible near the onset of flexion. Ipopt reports both.
   rest_posture: [cycle_start, upright, cycle_start, cycle_start, cycle_start]
   project_oblique_force: false # scale oblique PCSAs by their sagittal fraction (trunkdyn option)
+  # oblique aponeurosis points: straight (rib cage or iliac crest to the linea alba's end on
+  # the other body, riding on both; trunkdyn fix) or myotorso (fixed on one body: EO1 and
+  # IO1 turn into extensors in flexion)
+  abdominal_wall: straight
 
 # Muscle activations minimising metabolic power (eq. 5.18) subject to the equations of
 # motion (Pyomo + Ipopt; trunkdyn.optimize).
@@ -146,6 +154,11 @@ muscle_forces:
     vz_mm_s_upper: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
     az_mm_s2_lower: [-100.0, -100.0, -100.0, -100.0, -100.0, -100.0]
     az_mm_s2_upper: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0]
+  # appendix_b: the bounds above (Appendix B); relaxed: relaxed_bounds. Appendix B's z >=
+  # 5.5 mm at L5-S1 caps its axial force at 200 N/mm x (10.23 - 5.5) mm = 946 N and |vz| <=
+  # 5 mm/s its rate at 1000 N/s; relaxed: trunkdyn.config.RELAXED_BOUNDS (5x every range, z
+  # >= 1 mm)
+  bound_set: appendix_b
   ipopt_tol: 1.0e-08       # Ipopt convergence tolerance (Ipopt's default)
 
 # Where per-trial work runs (trunkdyn.parallel); results are identical either way.

@@ -198,3 +198,31 @@ def test_energy_is_conserved_without_damping_or_forces():
     _, qq, qqd = damped.simulate(q0, qd0, 0.5, rtol=1e-8, atol=1e-11, n_out=11)
     e2 = np.array([damped.energy(a, b) for a, b in zip(qq, qqd)])
     assert np.all(np.diff(e2) < 0)
+
+
+def test_eq_5_10_tension_cannot_push():
+    """The clamped factor g⁺ = (g + √(g² + w²))/2 of eq. 5.10 is positive for every strain
+    and rate, within w²/(4g) of g where g ≫ w, ≈ 0 where g ≪ −w, and equals g with w = 0
+    (eq. 5.10 as printed, which pushes below −1/q strain)."""
+    import sympy as sp
+
+    from trunkdyn.config import HillParameters
+    from trunkdyn.model import actuation as act
+
+    hill = HillParameters()
+    strain = np.linspace(-0.9, 0.5, 281)
+    g = 1 + hill.stiffness_gain * strain
+    gp = act.tension_factor(strain, 0.0, hill)
+    assert np.all(gp > 0) and np.all(np.diff(gp) > 0)             # positive, monotone
+    w = hill.slack_width
+    big = g > 0.1
+    np.testing.assert_allclose(gp[big] - g[big], w ** 2 / (4 * g[big]), rtol=0.05)
+    assert np.all(gp[g < -0.5] < w ** 2 / 2)
+    f = act.hill_tension(0.5, 1000.0, 0.8, -0.02, 1.0, hill)      # 20 % shorter, shortening
+    assert 0 < f < 0.02                                            # ≈ 500 N × w²/4
+    raw = HillParameters(slack_width=0.0)
+    assert act.hill_tension(0.5, 1000.0, 0.8, -0.02, 1.0, raw) == pytest.approx(
+        1000 * 0.5 * (1 + 10 * -0.2 + 0.5 * -0.02))                 # −505 N: it pushes
+    x = sp.Symbol("x")                                              # one code path: sympy
+    expr = act.tension_factor(x, 0.0, hill, ops=sp)
+    assert float(expr.subs(x, -0.2)) == pytest.approx(float(act.tension_factor(-0.2, 0.0, hill)))

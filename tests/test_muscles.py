@@ -230,6 +230,95 @@ def test_abdomen_points_go_across_the_wall(ref):
         mt.abdomen_body(["L3", None])
 
 
+def test_straight_abdominal_wall_replaces_only_aponeurosis_points(ref):
+    """Each Abdomen point becomes RA's attachment on the same body (pubic crest on the
+    pelvis, costal margin on the thorax); bony points, bodies and PCSAs stay MyoTorso's."""
+    ra = next(m for m in ref.muscles if m.name == "rect_abd")
+    anchor = dict(zip(ra.bodies, ra.global_yz_m))
+    assert anchor["pelvis"][1] < ref.origin_m["pelvis"][1] - 0.05       # below S1: pubis
+    for old, new in zip(ref.muscles, mt.straight_abdominal_wall(ref.muscles)):
+        assert (new.name, new.bodies, new.f_max_N) == (old.name, old.bodies, old.f_max_N)
+        for src, body, a, b in zip(old.source_bodies, old.bodies, old.global_yz_m,
+                                   new.global_yz_m):
+            np.testing.assert_array_equal(b, anchor[body] if src == "Abdomen" else a)
+        np.testing.assert_allclose(new.local_yz_m + [ref.origin_m[b] for b in new.bodies],
+                                   new.global_yz_m, atol=1e-15)
+    changed = [m.name for m, n in zip(ref.muscles, mt.straight_abdominal_wall(ref.muscles))
+               if not np.array_equal(m.global_yz_m, n.global_yz_m)]
+    assert changed == ["EO1", "EO2", "EO3", "EO4", "IO1", "IO2", "IO3"]
+    with pytest.raises(InputError, match="abdominal_wall"):
+        mu.myotorso_muscles(abdominal_wall="elastic")
+
+
+def _cycle_arms(sid, wall, groups):
+    """Moment arms (steps, pairs, levels) of the pairs of ``groups`` over subject
+    ``sid``'s SYNTHETIC cycle (rotations of the cycle, standing translations)."""
+    from trunkdyn.model import geometry as geo
+    from trunkdyn.model import moments as mo
+    from trunkdyn.stages.muscle_forces import kinematics
+
+    s = an.subject(sid)
+    ms = mu.myotorso_muscles(s, abdominal_wall=wall)
+    idx = np.concatenate([ms.group_index(g) for g in groups])
+    theta = kinematics(sid)["theta"].values
+    q = geo.standing_q(s.disc_height)
+    out = []
+    for th in theta:
+        q[0::3] = th
+        out.append([mo.level_moment_arms(q, s.height, ms.point_body[i], ms.point_local[i])
+                    for i in idx])
+    return np.array(out), theta
+
+
+@pytest.mark.parametrize("sid", an.SUBJECT_IDS)
+def test_abdominal_wall_flexes_every_level_over_every_cycle(sid):
+    """RA and the anterior obliques (:data:`trunkdyn.model.moments.FLEXORS`) flex every
+    lumbar level at every step of all five cycles: each group's f_max-weighted moment arm
+    stays below −1 cm (pair by pair, IO3 alone, whose iliac point lies 3 cm above S1,
+    crosses L5–S1 beyond 60° of flexion). With MyoTorso's fixed aponeurosis points EO1
+    and IO1 turn into extensors about L5–S1 in flexion."""
+    from trunkdyn.model import moments as mo
+
+    s = an.subject(sid)
+    ms = mu.myotorso_muscles(s)
+    arms, theta = _cycle_arms(sid, "straight", mo.FLEXORS)
+    assert np.degrees(theta[:, 0].max()) > 60                      # the range is covered
+    start = 0
+    for g in mo.FLEXORS:
+        f = ms.f_max()[ms.group_index(g)]
+        mean = np.einsum("tnl,n->tl", arms[:, start:start + len(f)], f) / f.sum()
+        start += len(f)
+        assert mean.max() < -0.01, (g, mean.max())
+    fixed, _ = _cycle_arms(sid, "myotorso", ("EO1", "IO1"))
+    assert fixed[:, :, 5].max() > 0.05                             # the skyhook: +5..+17 cm
+
+
+def test_level_moment_arm_is_length_change_under_rigid_rotation(set1, sub1):
+    """r_j = ∂L/∂φ for the bodies 0 … j turned together about the level (flexion +), by
+    central differences of the path length: independent of the node forces."""
+    from trunkdyn.model import actuation as act
+    from trunkdyn.model import geometry as geo
+    from trunkdyn.model import moments as mo
+
+    rng = np.random.default_rng(3)
+    q = geo.standing_q(sub1.disc_height)
+    q[0::3] = rng.uniform(0.1, 0.5, 6)
+    q[1::3] += rng.uniform(-2e-3, 2e-3, 6)
+    eps = 1e-6
+    for i in rng.choice(len(set1), 12, replace=False):
+        b, p = set1.point_body[i], set1.point_local[i]
+        r = mo.level_moment_arms(q, sub1.height, b, p)
+        for j in range(6):
+            dq = np.zeros(18)
+            dq[0:3 * j + 1:3] = eps
+            fd = (act.path_length(act.path_points(q + dq, sub1.height, b, p))
+                  - act.path_length(act.path_points(q - dq, sub1.height, b, p))) / (2 * eps)
+            assert r[j] == pytest.approx(fd, abs=1e-7), (set1.names[i], j)
+    es = set1.group_index("ES")[0]
+    assert mo.level_moment_arms(q, sub1.height, set1.point_body[es],
+                                set1.point_local[es])[0] > 0.03            # an extensor
+
+
 def test_reference_frames(ref):
     d = ref.disc_centre_m
     assert list(d) == list(an.DISCS)
@@ -331,7 +420,7 @@ def test_scaling_rule(ref, sub1, set1):
     # unscaled standing = the neutral MyoTorso points moved with their bodies
     pts = mu.standing_points(base, ref)
     org = mu.standing_origins(ref)
-    for m, p in zip(ref.muscles, pts):
+    for m, p in zip(mt.straight_abdominal_wall(ref.muscles), pts):     # the default wall
         shift = np.array([org[mu.BODY_NAMES.index(b)] - ref.origin_m[b] for b in m.bodies])
         np.testing.assert_allclose(p, m.global_yz_m + shift, atol=1e-15)
 

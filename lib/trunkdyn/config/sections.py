@@ -219,6 +219,7 @@ class HillParameters(Section):
     stress_Pa: PositiveFloat = Field(460000.0, description="Pa, maximal muscle stress (eq. 5.10: 46 N/cm^2; Gardner-Morse et al. 1995)")
     stiffness_gain: NonNegativeFloat = Field(10.0, description="eq. 5.10 q, dimensionless (Cholewicki & McGill 1996)")
     damping_gain_s: NonNegativeFloat = Field(0.5, description="s, eq. 5.10 c (slope of Hill's 1938 force-velocity curve)")
+    slack_width: NonNegativeFloat = Field(0.01, description="width w of the smooth clamp g+ = (g + sqrt(g^2 + w^2))/2 of eq. 5.10's factor g = 1 + q*strain + c*rate, so that no muscle pushes (trunkdyn fix; 0: eq. 5.10 as printed, negative tension below 10 % shortening)")
 
 
 RestPosture = Literal["cycle_start", "upright", "mean"]
@@ -243,6 +244,11 @@ class Model(Section):
                     "cycle_start, subject 2 is infeasible near the onset of flexion. Ipopt "
                     "reports both.")
     project_oblique_force: bool = Field(False, description="scale oblique PCSAs by their sagittal fraction (trunkdyn option)")
+    abdominal_wall: Literal["straight", "myotorso"] = Field(
+        "straight", description="oblique aponeurosis points: straight (rib cage or iliac crest "
+                                "to the linea alba's end on the other body, riding on both; "
+                                "trunkdyn fix) or myotorso (fixed on one body: EO1 and IO1 "
+                                "turn into extensors in flexion)")
 
 
 class CostParameters(Section):
@@ -289,6 +295,23 @@ class Bounds(Section):
         return self
 
 
+#: Relaxed bounds (``muscle_forces.bound_set: relaxed``; trunkdyn choice): five times
+#: Appendix B's ranges of every translation, velocity and acceleration, and the axial
+#: translation down to 1 mm. Why: Appendix B's ranges are Sun et al.'s (2004) physiological
+#: disc motions, but the model's discs are softer than real ones (200 N/mm; in vitro
+#: lumbar segments are stiffer above ~500 N, e.g. 1–2 kN/mm, Izambert et al. 2003), so
+#: physiological loads need larger model deformations than physiological motions:
+#: z ≥ 5.5 mm caps the L5–S1 axial force at 200 N/mm × (10.23 − 5.5) mm ≈ 946 N, and
+#: |ż| ≤ 5 mm/s caps its rate at 1000 N/s; z ≥ 1 mm allows 1850 N.
+RELAXED_BOUNDS = dict(
+    y_mm_lower=(-10.0, -16.5, -19.0, -14.5, -7.0, -3.0), y_mm_upper=(30.0,) * 6,
+    vy_mm_s_lower=(-45.0,) * 6, vy_mm_s_upper=(100.0,) * 6,
+    ay_mm_s2_lower=(-3500.0,) * 6, ay_mm_s2_upper=(3500.0,) * 6,
+    z_mm_lower=(1.0,) * 6, z_mm_upper=(20.0,) * 6,
+    vz_mm_s_lower=(-25.0,) * 6, vz_mm_s_upper=(25.0,) * 6,
+    az_mm_s2_lower=(-500.0,) * 6, az_mm_s2_upper=(500.0,) * 6)
+
+
 class MuscleForces(Section):
     """Muscle activations minimising metabolic power (eq. 5.18) subject to the equations of
     motion (Pyomo + Ipopt; trunkdyn.optimize)."""
@@ -304,6 +327,12 @@ class MuscleForces(Section):
                        "step whose window fails is retried with the look-ahead doubled (up to 16).")
     cost: CostParameters = CostParameters()
     bounds: Bounds = Bounds()
+    bound_set: Literal["appendix_b", "relaxed"] = Field(
+        "appendix_b", description="appendix_b: the bounds above (Appendix B); relaxed: "
+                                  "relaxed_bounds. Appendix B's z >= 5.5 mm at L5-S1 caps its "
+                                  "axial force at 200 N/mm x (10.23 - 5.5) mm = 946 N and "
+                                  "|vz| <= 5 mm/s its rate at 1000 N/s; relaxed: "
+                                  "trunkdyn.config.RELAXED_BOUNDS (5x every range, z >= 1 mm)")
     ipopt_tol: PositiveFloat = Field(1e-8, description="Ipopt convergence tolerance (Ipopt's default)")
 
 

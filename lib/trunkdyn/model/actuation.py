@@ -5,9 +5,15 @@ Written once for any arithmetic backend (``ops`` = ``numpy``, ``sympy``,
 
 - Path: a muscle runs through its origin, via points and insertion, each fixed on one body
   (:class:`~.muscles.MuscleSet`); its length is the sum of the straight segments.
-- Tension (eq. 5.10): f_m = f_o α (q (L − L_o)/L_o + c L̇/L_o + 1), with f_o the maximal
-  force, L_o the rest length (the standing length, as in Bergmark's model), q the
-  dimensionless stiffness gain and c the damping gain (s).
+- Tension (eq. 5.10): f_m = f_o α g, g = q (L − L_o)/L_o + c L̇/L_o + 1, with f_o the
+  maximal force, L_o the rest length (the standing length, as in Bergmark's model), q the
+  dimensionless stiffness gain and c the damping gain (s). As printed, g < 0 for a fascicle
+  shortened by more than 1/q (10 % with q = 10) or shortening fast, and the muscle would
+  push. A muscle cannot push (it goes slack), so g is replaced by the smooth clamp
+  g⁺ = (g + √(g² + w²))/2 (:func:`tension_factor`, ``model.hill.slack_width``): g⁺ > 0
+  everywhere, g⁺ − g = (√(g² + w²) − g)/2 ≈ w²/(4g) for g ≫ w (2.5e-5 at g = 1, w = 0.01)
+  and g⁺ ≈ w²/(4|g|) ≈ 0 for g ≪ −w; smooth, so Ipopt sees continuous derivatives.
+  ``slack_width = 0`` is eq. 5.10 as printed.
 - Node forces (eq. 5.11): F_i = f_m (V1/|V1| + V2/|V2|), V1 = P_{i−1} − P_i, V2 = P_{i+1} − P_i
   (one term at the origin and the insertion).
 - Generalised forces (eq. 5.16): Q = Σ_nodes (∂P_i/∂q)ᵀ F_i. This equals −f_m ∂L/∂q, the
@@ -22,7 +28,7 @@ from ..config import DEFAULTS, HillParameters
 from . import geometry as geo
 
 __all__ = ["HillParameters", "HILL", "path_points", "path_jacobians", "path_length",
-           "path_length_rate", "hill_tension", "node_forces", "generalized_force",
+           "path_length_rate", "tension_factor", "hill_tension", "node_forces", "generalized_force",
            "unit_generalized_forces"]
 
 
@@ -80,10 +86,23 @@ def _is_zero(x) -> bool:
     return isinstance(x, (int, float)) and x == 0.0
 
 
-def hill_tension(activation, f_max, length, rate, rest_length, hill: HillParameters = HILL):
-    """Muscle tension of eq. 5.10, N."""
-    return f_max * activation * (hill.stiffness_gain * (length - rest_length) / rest_length
-                                 + hill.damping_gain_s * rate / rest_length + 1.0)
+def tension_factor(strain, strain_rate_s, hill: HillParameters = HILL, ops=np):
+    """Eq. 5.10's factor g = q·strain + c·strain rate + 1, clamped smoothly at zero:
+    g⁺ = (g + √(g² + w²))/2 with w = ``hill.slack_width`` (module docstring); w = 0 gives
+    g, as printed (which can be negative: a pushing muscle)."""
+    g = hill.stiffness_gain * strain + hill.damping_gain_s * strain_rate_s + 1.0
+    w = float(hill.slack_width)
+    if w == 0.0:
+        return g
+    return 0.5 * (g + ops.sqrt(g * g + w * w))
+
+
+def hill_tension(activation, f_max, length, rate, rest_length, hill: HillParameters = HILL,
+                 ops=np):
+    """Muscle tension of eq. 5.10, N: f_o α g⁺ (:func:`tension_factor`), ≥ 0 unless
+    ``hill.slack_width`` is 0."""
+    return f_max * activation * tension_factor((length - rest_length) / rest_length,
+                                               rate / rest_length, hill, ops)
 
 
 def node_forces(points, tension, ops=np) -> list[tuple]:

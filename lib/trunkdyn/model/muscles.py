@@ -448,7 +448,8 @@ def scale_factors(subject, ref=None) -> tuple[np.ndarray, float]:
     return s_z, s_y
 
 
-def myotorso_muscles(subject=None, *, project_force: bool = False) -> MuscleSet:
+def myotorso_muscles(subject=None, *, project_force: bool = False,
+                     abdominal_wall: str = DEFAULTS.model.abdominal_wall) -> MuscleSet:
     """The MyoTorso muscle pairs (:mod:`.myotorso`) in the frames of ``subject``.
 
     A point (y, z) on body i becomes (s_y·y, s_i·z) with the factors of
@@ -461,20 +462,30 @@ def myotorso_muscles(subject=None, *, project_force: bool = False) -> MuscleSet:
     along the projected path equals the sagittal component of the 3-D fibre force (the
     lateral components of the two sides cancel). The default keeps the full force,
     f_o = σ·PCSA along the projected path, as the planar model of Chapter 5 does.
+
+    ``abdominal_wall`` (``model.abdominal_wall``): ``straight`` (default) runs the oblique
+    fibres straight from rib cage to pelvis (:func:`.myotorso.straight_abdominal_wall`);
+    ``myotorso`` fixes each aponeurosis point on one body (:func:`.myotorso.abdomen_body`),
+    which turns EO1 and IO1 into extensors in flexion.
     """
-    from .myotorso import reference
+    from .myotorso import ABDOMINAL_WALLS, reference, straight_abdominal_wall
 
     ref = reference()
+    if abdominal_wall not in ABDOMINAL_WALLS:
+        raise InputError(f"abdominal_wall must be one of {', '.join(ABDOMINAL_WALLS)}, got "
+                         f"{abdominal_wall!r}", source=_SOURCE_MEM)
+    pairs = straight_abdominal_wall(ref.muscles) if abdominal_wall == "straight" \
+        else ref.muscles
     if subject is None:
         s_z, s_y = np.ones(len(BODY_NAMES)), 1.0
     else:
         s_z, s_y = scale_factors(subject, ref)
     bodies, local = [], []
-    for m in ref.muscles:
+    for m in pairs:
         b = np.array([BODY_NAMES.index(x) for x in m.bodies])
         bodies.append(b)
         local.append(m.local_yz_m * np.column_stack([np.full(len(b), s_y), s_z[b]]))
-    return MuscleSet(names=[m.name for m in ref.muscles], groups=[m.group for m in ref.muscles],
+    return MuscleSet(names=[m.name for m in pairs], groups=[m.group for m in pairs],
                      pcsa_m2=[m.pcsa_m2 * (m.sagittal_fraction if project_force else 1.0)
-                              for m in ref.muscles], point_body=bodies,
+                              for m in pairs], point_body=bodies,
                      point_local=local)

@@ -67,6 +67,7 @@ All lengths SI (m), forces N, areas m².
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import re
 from dataclasses import dataclass
@@ -78,7 +79,8 @@ from .anthropometry import BODIES, DISC_STANDING_HEIGHT_M, DISCS
 
 __all__ = [
     "BODY_MAP", "ABDOMEN_BODY", "SPECIFIC_TENSION_PA", "GROUP_RULES", "MyoTorsoMuscle",
-    "MyoTorsoReference", "abdomen_body", "muscle_group", "load_model", "extract", "reference",
+    "MyoTorsoReference", "ABDOMINAL_WALLS", "abdomen_body", "muscle_group", "load_model",
+    "extract", "reference", "straight_abdominal_wall",
 ]
 
 #: MyoTorso body → body of the planar model (Christophy et al. 2012 body names).
@@ -128,6 +130,11 @@ GROUP_RULES: tuple[tuple[str, str], ...] = (
 
 _SOURCE = "MyoTorso (myo-sim)"
 
+#: How the aponeurosis (``Abdomen``) points of EO1–EO4 and IO1–IO3 ride on the skeleton:
+#: ``straight`` (default, :func:`straight_abdominal_wall`) or ``myotorso`` (each point
+#: fixed where it is in the neutral pose on the body :func:`abdomen_body` assigns).
+ABDOMINAL_WALLS = ("straight", "myotorso")
+
 
 def muscle_group(pair_name: str) -> str:
     """Dissertation group (:data:`GROUP_RULES`) of a MyoTorso pair name, e.g. ``IL_R7`` → ES."""
@@ -167,6 +174,53 @@ def abdomen_body(bodies: list[str | None], name: str = "") -> str:
     raise InputError(f"muscle {name!r} has aponeurosis points and bony attachments on "
                      f"{sorted(bony)}; the Abdomen rule needs exactly one of thorax/pelvis",
                      source=_SOURCE)
+
+
+def straight_abdominal_wall(muscles) -> tuple:
+    """The oblique fibres with aponeurosis points as straight rib-cage-to-pelvis lines.
+
+    Why. MyoTorso hangs the aponeurosis on a 10 g ``Abdomen`` body that its coupling
+    constraint moves with the lumbar spine; the planar model has no such body, and fixing
+    each aponeurosis point on one skeletal body (:func:`abdomen_body`) makes it a
+    *skyhook*: EO1–EO4's points stay on the pelvis 7–14 cm above S1, so when the thorax
+    flexes the rib end swings below them and EO1's moment arm about L5/S1 turns from
+    flexor (−11 cm) to extensor (+14 cm at 60° flexion); IO1–IO3's points, fixed to the
+    thorax below their iliac origin, flip the same way and shorten by 50–95 %.
+
+    Rule. Each aponeurosis point is replaced by the rectus abdominis attachment on the
+    same body: on the pelvis, RA's pubic site (``rect_abd-P1``, pubic crest); on the
+    thorax, RA's costal site (``rect_abd-P2``, xiphoid and cartilages of ribs 5–7). The
+    aponeuroses of both obliques end in the rectus sheath and linea alba, which runs
+    between these two attachments; the external oblique's also on the pubic crest and
+    tubercle, the internal oblique's on the cartilages of ribs 7–9 (Standring 2008,
+    *Gray's Anatomy* 40th ed., anterior abdominal wall). Every oblique then runs straight
+    from its rib or iliac-crest site (MyoTorso) to an end of the linea alba on the other
+    body: both of its points ride on the bodies they belong to, as RA's do, and a line
+    anterior to the spine stays anterior as the trunk flexes (tested over all five
+    subjects' cycles). ASSUMPTION: the linea alba's ends stand in for the aponeurosis
+    insertions of the anterior fibres; lines of action of abdominal muscles in CT-based
+    models (McGill 1996; Stokes & Gardner-Morse 1999) are also straight, rib cage or
+    iliac crest to pelvis or rib cage. Points on bony bodies and the PCSAs are
+    MyoTorso's; ``sagittal_fraction`` keeps the 3-D path's value.
+    """
+    ra = next((m for m in muscles if m.group == "RA"), None)
+    if ra is None:
+        raise InputError("the model has no rectus abdominis to anchor the abdominal wall",
+                         source=_SOURCE)
+    anchor = {b: (g, loc) for b, g, loc in zip(ra.bodies, ra.global_yz_m, ra.local_yz_m)}
+    out = []
+    for m in muscles:
+        if ABDOMEN_BODY not in m.source_bodies:
+            out.append(m)
+            continue
+        glob, local = m.global_yz_m.copy(), m.local_yz_m.copy()
+        for i, (src, body) in enumerate(zip(m.source_bodies, m.bodies)):
+            if src == ABDOMEN_BODY:
+                glob[i], local[i] = anchor[body]
+        for arr in (glob, local):
+            arr.setflags(write=False)
+        out.append(dataclasses.replace(m, global_yz_m=glob, local_yz_m=local))
+    return tuple(out)
 
 
 @dataclass(frozen=True)

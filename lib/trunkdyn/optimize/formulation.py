@@ -195,7 +195,7 @@ def _muscle_terms(setup: Setup, theta, thetad, origin, origin_dot):
             units.append((uy, uz))
             rate = rate + uy * (vc[0] - va[0]) + uz * (vc[1] - va[1])
         tension.append(act.hill_tension(1.0, setup.f_max_N[k], length, rate,
-                                        setup.rest_length_m[k], setup.hill))
+                                        setup.rest_length_m[k], setup.hill, ops=pyo))
         on_body: dict = {}
         for n, (b, dr) in enumerate(zip(bodies, arm)):            # eq. 5.11, unit tension
             b = int(b)

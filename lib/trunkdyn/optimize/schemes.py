@@ -27,7 +27,7 @@ from ..model.anthropometry import BODIES, DISCS
 from ..model.eom import TrunkModel
 from ..model.statics import disc_loads, s1_loads
 from . import bridge
-from ..config import DEFAULTS
+from ..config import DEFAULTS, RELAXED_BOUNDS
 from .formulation import (APPENDIX_B_BOUNDS, COST, STATE, STEP_S, Bounds, CostParameters,
                           Setup, build_step_model)
 
@@ -72,13 +72,20 @@ class StepProblem:
 def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                  cost: CostParameters = COST, dt: float = STEP_S,
                  ipopt_tol: float = DEFAULTS.muscle_forces.ipopt_tol,
+                 bound_set: str = DEFAULTS.muscle_forces.bound_set,
                  options: dict | None = None) -> StepProblem:
     """Build the Pyomo per-step model and translate it to CasADi/Ipopt once.
 
-    ``bounds``, ``cost`` and ``ipopt_tol`` are fields of :class:`trunkdyn.config.
-    MuscleForces` (defaults: Appendix B's bounds, eq. 5.18, Ipopt's 1e-8); ``options`` are
-    further CasADi/Ipopt options.
+    ``bounds``, ``cost``, ``ipopt_tol`` and ``bound_set`` are fields of
+    :class:`trunkdyn.config.MuscleForces` (defaults: Appendix B's bounds, eq. 5.18, Ipopt's
+    1e-8); ``bound_set`` ``relaxed`` uses :data:`trunkdyn.config.RELAXED_BOUNDS` in place
+    of ``bounds``;
+    ``options`` are further CasADi/Ipopt options.
     """
+    if bound_set not in ("appendix_b", "relaxed"):
+        raise InputError(f"bound_set must be appendix_b or relaxed, got {bound_set!r}")
+    if bound_set == "relaxed":
+        bounds = Bounds(**RELAXED_BOUNDS)
     t0 = time.perf_counter()
     model = build_step_model(setup, bounds=bounds, cost=cost, dt=dt)
     nlp = bridge.CasadiNLP(model, options={"ipopt.tol": ipopt_tol, **(options or {})})
@@ -420,7 +427,8 @@ def _states(problem: StepProblem, x: np.ndarray, kin):
 
 
 def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dict:
-    """Recompute tensions, loads and the EOM residual with NumPy (independent of CasADi)."""
+    """Recompute tensions, loads, moment arms (:mod:`trunkdyn.model.moments`, extension
+    positive, about each level) and the EOM residual with NumPy (independent of CasADi)."""
     setup = problem.setup
     mus = setup.muscles
     h = setup.subject.height
@@ -432,6 +440,7 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
     length = np.zeros((n, k))
     residual = np.zeros((n, geo.N_DOF))
     across = np.zeros((n, 2))
+    arms = np.zeros((n, k, NB))
     crossing = []
     for bodies in mus.point_body:
         b = np.asarray(bodies)
@@ -447,7 +456,9 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
             f = act.hill_tension(alpha[t, m_i], setup.f_max_N[m_i], length[t, m_i], rate,
                                  setup.rest_length_m[m_i], setup.hill)
             tension[t, m_i] = f
-            gen += np.asarray(act.generalized_force(act.node_forces(pts, f), jac))
+            unit = np.asarray(act.generalized_force(act.node_forces(pts, 1.0), jac))
+            gen += f * unit
+            arms[t, m_i] = -np.cumsum(unit[0::3])          # model.moments.level_moment_arms
             for i, j in crossing[m_i]:
                 up, down = (i, j) if bodies[j] == geo.PELVIS else (j, i)
                 d = np.asarray(pts[down]) - np.asarray(pts[up])
@@ -458,7 +469,7 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
     discs = np.array([disc_loads(q[t], qd[t], setup.rest, setup.props) for t in range(n)])
     return {"q": q, "qd": qd, "qdd": qdd, "alpha": alpha, "tension": tension,
             "length": length, "residual": residual, "compression": comp, "shear": shear,
-            "discs": discs, "muscle_force_across_s1": across}
+            "discs": discs, "muscle_force_across_s1": across, "moment_arm": arms}
 
 
 def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic: bool):
@@ -481,6 +492,7 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
             "activation": (("time", "muscle"), ev["alpha"]),
             "tension_N": (("time", "muscle"), ev["tension"]),
             "muscle_length_m": (("time", "muscle"), ev["length"]),
+            "moment_arm_m": (("time", "muscle", "disc"), ev["moment_arm"]),
             "group_activation": (("time", "group"), group_act),
             "theta_rad": (("time", "body"), q[:, 0::3]),
             "y_m": (("time", "body"), q[:, 1::3]),

@@ -18,7 +18,7 @@ import numpy as np
 from ..config import DEFAULTS, Config, Model, MuscleForces
 
 __all__ = ["kinematics", "setup_for", "problem_for", "muscle_forces", "summary",
-           "TIMING_KEYS"]
+           "peak_moments", "TIMING_KEYS"]
 
 #: Keys of the summary that depend on the machine, not on the inputs: printed by the
 #: command line, kept out of the files (which are the same for the same inputs).
@@ -57,7 +57,8 @@ def setup_for(subject: int, model: Model = DEFAULTS.model, kin=None):
         # cycle_start: the cycle closes where it starts; mean: the cycle's mean posture
         q0[0::3] = theta[-1] if posture == "cycle_start" else theta.mean(0)
     rest = rest_lengths(s, model.discs, model.gravity_m_s2, q_standing=q0)
-    muscles = myotorso_muscles(s, project_force=model.project_oblique_force)
+    muscles = myotorso_muscles(s, project_force=model.project_oblique_force,
+                               abdominal_wall=model.abdominal_wall)
     return make_setup(s, muscles, hill=model.hill, props=model.discs,
                       gravity=model.gravity_m_s2, rest=rest)
 
@@ -105,6 +106,26 @@ def muscle_forces(subject: int, config: Config = DEFAULTS, *, angles=None,
                        timings={"solve_time_s": solve_s, "build_time_s": build_s})
 
 
+def _group_columns(ds) -> dict:
+    groups = [str(g) for g in ds["muscle_group"].values]
+    return {g: np.array([i for i, x in enumerate(groups) if x == g])
+            for g in dict.fromkeys(groups)}
+
+
+def peak_moments(ds, step: int | None = None) -> dict:
+    """Moments about L5–S1 at peak flexion (or ``step``) and their shares of the demand
+    (:func:`trunkdyn.model.moments.moment_shares`), with the step and its time."""
+    from ..model import moments as mo
+
+    t = mo.peak_flexion_step(ds["theta_rad"].values) if step is None else int(step)
+    out = mo.moment_shares([str(g) for g in ds["muscle_group"].values],
+                           ds["tension_N"].values[t],
+                           ds["moment_arm_m"].sel(disc="L5-S1").values[t],
+                           float(ds["disc_moment_N_m"].sel(disc="L5-S1").values[t]))
+    out.update(step=t, time_s=float(ds["time"].values[t]))
+    return out
+
+
 def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
     """The JSON summary of a muscle-force Dataset (keys fixed by the CLI contract);
     ``timings`` (seconds, :data:`TIMING_KEYS`) are added when given."""
@@ -122,6 +143,10 @@ def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
         "max_eom_residual": float(ds.attrs["max_eom_residual"]),
         "objective_W": float(ds.attrs["objective_W"]),
         "ipopt_status": ds.attrs["ipopt_status"],
+        "min_tension_N": float(ds["tension_N"].min()),
+        "max_fascicle_activation": {g: float(ds["activation"].values[:, idx].max())
+                                    for g, idx in _group_columns(ds).items()},
+        "moment_share_peak": peak_moments(ds)["share"],
     }
     out.update({k: float(v) for k, v in (timings or {}).items()})
     if peak_python_bytes is not None:

@@ -1,0 +1,121 @@
+"""Moment arms of the muscles about each lumbar level and the shares of the moment.
+
+A *level* is a disc (:data:`~.anthropometry.DISCS`, T12–L1 … L5–S1); its centre of
+moments is the centre of the lower end plate of the body above it (the origin of body j
+for the disc below body j; for L5–S1 the centre of L5's lower end plate). Cutting the
+chain there, the bodies 0 … j (thorax … body j) are the superstructure.
+
+- **Moment arm** of a muscle about level j, extension positive, m: the moment about the
+  level's centre of the unit-tension node forces (eq. 5.11) on the superstructure. By
+  virtual work it is r_j = Σ_{b ≤ j} ∂L/∂θ_b: turning the superstructure rigidly about the
+  level's centre (every θ_b, b ≤ j, by the same angle, flexion positive; the translations
+  are in the frame of the body below, so they turn with it) lengthens an extensor. With
+  Q̂ = −∂L/∂q (:func:`.actuation.unit_generalized_forces`, eq. 5.16), r_j = −Σ_{b ≤ j}
+  Q̂_{θ_b}. A muscle with no point below the cut has r_j = 0 (its forces on the
+  superstructure cancel).
+- **Moment shares** about L5–S1 (:func:`moment_shares`): the muscles' moments f_k r_k and
+  the disc's spring-and-damper moment k(A − θ_r) + c Ȧ (extension positive when flexed
+  beyond rest; the disc's forces act at the centre of moments) are the only moments on
+  the superstructure besides gravity and inertia, so with the equations of motion
+  satisfied their sum is the *demand* (the moment of gravity and inertia about L5–S1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import actuation as act
+from .anthropometry import DISCS
+
+__all__ = ["EXTENSORS", "ABDOMINALS", "FLEXORS", "SHARE_KEYS", "level_moment_arms",
+           "moment_arm_table", "group_moment_arms", "moment_shares", "share_category",
+           "peak_flexion_step"]
+
+#: Back extensors (Table 6.4's ES, pars lumborum parts and multifidus).
+EXTENSORS: tuple[str, ...] = ("ES", "LTpT", "ILpT", "LTpL", "ILpL", "MF")
+#: Abdominal muscles (rectus abdominis and the obliques; groups starting with these).
+ABDOMINALS: tuple[str, ...] = ("RA", "EO", "IO")
+#: Groups that flex the lumbar spine at every level and posture: the anterior abdominal
+#: wall (rectus abdominis, the anterior fibres of both obliques). The lateral fibres (EO2 =
+#: MyoTorso EO5–EO6, rib → iliac crest; IO2 = IO4–IO6, iliac crest → ribs 10–12) are
+#: bony paths of MyoTorso whose sagittal projections lie 0–4 cm in front of the lumbar
+#: centres upright; at 60–70° of flexion they pass behind L5–S1 (and IO2 behind L4–L5),
+#: moment arms up to +2 cm (EO2) and +5 cm (IO2), so they are not listed here.
+FLEXORS: tuple[str, ...] = ("RA", "EO1", "IO1")
+#: Keys of :func:`moment_shares`.
+SHARE_KEYS: tuple[str, ...] = ("discs", "extensors", "abdominals", "other")
+
+
+def share_category(group: str) -> str:
+    """``extensors``, ``abdominals`` or ``other`` for a muscle group name."""
+    if group in EXTENSORS:
+        return "extensors"
+    if any(group.startswith(a) for a in ABDOMINALS):
+        return "abdominals"
+    return "other"
+
+
+def level_moment_arms(q, heights, bodies, local) -> np.ndarray:
+    """Moment arm of one muscle about each of the six levels at posture ``q``, m, shape
+    (6,), extension positive (module docstring)."""
+    unit = np.asarray(act.unit_generalized_forces(q, heights, bodies, local), float)
+    return -np.cumsum(unit[0::3])
+
+
+def moment_arm_table(muscles, heights, q) -> np.ndarray:
+    """Moment arms of every pair of ``muscles`` about every level, shape (n, 6), m."""
+    return np.array([level_moment_arms(q, heights, b, p)
+                     for b, p in zip(muscles.point_body, muscles.point_local)])
+
+
+def group_moment_arms(muscles, arms, f_max) -> dict:
+    """Per group: the f_max-weighted mean moment arm per level and its pairs' smallest and
+    largest, ``{group: {"mean_m": {disc: r}, "min_m": …, "max_m": …}}``; ``arms`` (n, 6)."""
+    arms = np.asarray(arms, float)
+    f_max = np.asarray(f_max, float)
+    out = {}
+    for g in muscles.group_names():
+        idx = muscles.group_index(g)
+        mean = arms[idx].T @ f_max[idx] / f_max[idx].sum()
+        out[g] = {"mean_m": dict(zip(DISCS, mean.tolist())),
+                  "min_m": dict(zip(DISCS, arms[idx].min(0).tolist())),
+                  "max_m": dict(zip(DISCS, arms[idx].max(0).tolist()))}
+    return out
+
+
+def moment_shares(groups, tension_N, arm_l5s1_m, disc_moment_N_m) -> dict:
+    """Moments about L5–S1 (extension positive) at one instant and their fractions of the
+    demand (module docstring).
+
+    Parameters
+    ----------
+    groups : sequence of str, length n
+        Group of each pair.
+    tension_N, arm_l5s1_m : arrays (n,)
+        Tension and moment arm about L5–S1 of each pair.
+    disc_moment_N_m : float
+        The L5–S1 disc's moment on L5 (spring and damper, extension positive).
+
+    Returns
+    -------
+    dict with ``demand_N_m`` (the sum), ``moment_N_m`` per key of :data:`SHARE_KEYS` and
+    per group (``groups_N_m``), and ``share`` (fractions of the demand per key).
+    """
+    moment = np.asarray(tension_N, float) * np.asarray(arm_l5s1_m, float)
+    per_group: dict = {}
+    for g, m in zip(groups, moment):
+        per_group[str(g)] = per_group.get(str(g), 0.0) + float(m)
+    cat = dict.fromkeys(SHARE_KEYS, 0.0)
+    cat["discs"] = float(disc_moment_N_m)
+    for g, m in per_group.items():
+        cat[share_category(g)] += m
+    demand = sum(cat.values())
+    share = {k: (v / demand if demand != 0 else float("nan")) for k, v in cat.items()}
+    return {"demand_N_m": demand, "moment_N_m": cat, "groups_N_m": per_group,
+            "share": share}
+
+
+def peak_flexion_step(theta) -> int:
+    """Index of the step of largest thorax flexion (``theta`` (n, 6), thorax first)."""
+    return int(np.argmax(np.asarray(theta, float)[:, 0]))
+
