@@ -154,11 +154,12 @@ muscle_forces:
     vz_mm_s_upper: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
     az_mm_s2_lower: [-100.0, -100.0, -100.0, -100.0, -100.0, -100.0]
     az_mm_s2_upper: [100.0, 100.0, 100.0, 100.0, 100.0, 100.0]
-  # appendix_b: the bounds above (Appendix B); relaxed: relaxed_bounds. Appendix B's z >=
-  # 5.5 mm at L5-S1 caps its axial force at 200 N/mm x (10.23 - 5.5) mm = 946 N and |vz| <=
-  # 5 mm/s its rate at 1000 N/s; relaxed: trunkdyn.config.RELAXED_BOUNDS (5x every range, z
-  # >= 1 mm)
-  bound_set: appendix_b
+  # appendix_b: the bounds above (Appendix B); relaxed (default: with muscles that cannot
+  # push and a moving abdominal wall, Appendix B's bounds leave subject 1 infeasible):
+  # relaxed_bounds. Appendix B's z >= 5.5 mm at L5-S1 caps its axial force at 200 N/mm x
+  # (10.23 - 5.5) mm = 946 N and |vz| <= 5 mm/s its rate at 1000 N/s; relaxed:
+  # trunkdyn.config.RELAXED_BOUNDS (5x every range, z >= 1 mm)
+  bound_set: relaxed
   ipopt_tol: 1.0e-08       # Ipopt convergence tolerance (Ipopt's default)
 
 # Where per-trial work runs (trunkdyn.parallel); results are identical either way.

@@ -28,6 +28,7 @@ def test_rest_lengths_json(cli, tmp_path):
 @pytest.mark.parametrize("args, text", [
     (["rest-lengths", "--subject", "7"], "unknown subject 7"),
     (["muscle-forces", "--subject", "0"], "unknown subject 0"),
+    (["moment-arms", "--subject", "6"], "unknown subject 6"),
     (["muscle-forces", "--subject", "1", "--steps", "1"],
      "parameter 'muscle_forces.n_steps' must be at least 2, got 1 (option --steps)"),
 ])
@@ -89,3 +90,31 @@ def test_muscle_forces_json_contract_on_a_short_cycle(cli, tmp_path):
     assert all(-1e-8 <= v <= 1 + 1e-8 for v in out["max_activation"].values())
     assert out["synthetic"] is True
     assert (tmp_path / "s1.nc").exists()
+    assert out["min_tension_N"] >= 0                                 # no muscle pushes
+    assert set(out["max_fascicle_activation"]) == set(out["max_activation"])
+    for g, a in out["max_activation"].items():                       # a mean ≤ its maximum
+        assert a <= out["max_fascicle_activation"][g] + 1e-9
+    shares = out["moment_share_peak"]
+    assert list(shares) == ["discs", "extensors", "abdominals", "other"]
+    assert sum(shares.values()) == pytest.approx(1.0)
+
+
+def test_moment_arms_json(cli):
+    """Per group and level, upright and at peak flexion: the back muscles extend and the
+    anterior abdominal wall flexes every level in both postures; peak flexion is > 60°."""
+    res = cli("moment-arms", "--subject", "2", "--json")
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["levels"] == DISCS and out["abdominal_wall"] == "straight"
+    assert out["peak_flexion_deg"]["thorax"] > 60
+    for posture in ("upright", "peak_flexion"):
+        arms = out[posture]
+        for g in ("RA", "EO1", "IO1"):
+            assert all(v < -0.01 for v in arms[g]["mean_m"].values()), (posture, g)
+        for g in ("ES", "MF"):
+            assert 0.025 < arms[g]["mean_m"]["L5-S1"] < 0.08, (posture, g)
+        assert arms["MF"]["mean_m"]["T12-L1"] is None              # no multifidus crosses
+        for g, a in arms.items():
+            for d in DISCS:
+                if a["mean_m"][d] is not None:
+                    assert a["min_m"][d] - 1e-12 <= a["mean_m"][d] <= a["max_m"][d] + 1e-12

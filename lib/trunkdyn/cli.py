@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from . import __version__
+from . import cli_model as cm
 from .cli_recording import (ANGLES_HELP, add_neighbours_option, add_recording_options, args_angles,
                             recording_kwargs, run_angles, trial_text)
 from .errors import InputError, TrunkdynError
@@ -376,90 +377,11 @@ def _run_book(args):
 
 
 # --------------------------------------------------------------------------- the trunk model
+# (the commands' options and runs are in trunkdyn.cli_model)
 
-def _args_synth_cycles(p):
-    p.add_argument("--out", required=True, help="output directory (sub<k>_angles.csv)")
-
-
-def _run_synth_cycles(args):
-    from .stages.cycles import synthetic_cycles
-
-    paths = synthetic_cycles(args.out)
-    return {"files": paths, "synthetic": True}, "SYNTHETIC cycles: " + ", ".join(paths)
-
-
-def _args_rest_lengths(p):
-    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
-    _add_params(p, "model")
-    p.add_argument("--out", default=None, help="write the JSON report here")
-
-
-def _run_rest_lengths(args):
-    from .io import write_text_atomic
-    from .stages.rest_lengths import rest_lengths
-
-    report = rest_lengths(args.subject, _config(args).model)
-    if args.out:
-        write_text_atomic(args.out, json.dumps(report, indent=2) + "\n")
-    text = "\n".join(f"{d}: {v:.3f} mm (Appendix C {report['appendix_c']['rest_lengths_mm'][d]:.2f})"
-                     for d, v in report["rest_lengths_mm"].items())
-    text += (f"\nstanding S1 compression {report['standing_compression_N']:.2f} N, "
-             f"shear {report['standing_shear_N']:.2f} N")
-    return report, text
-
-
-def _args_muscle_forces(p):
-    from .config import DEFAULTS
-
-    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
-    p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
-                   help=f"solution scheme (default: params.yaml, {DEFAULTS.muscle_forces.scheme})")
-    p.add_argument("--angles", default=None,
-                   help="CSV of time, trunk and lumbar angle with units in the header "
-                        "(default: the subject's SYNTHETIC cycle)")
-    _add_params(p, "model, muscle_forces")
-    p.add_argument("--steps", type=int, default=None,
-                   help=f"time steps per cycle (default {DEFAULTS.muscle_forces.n_steps})")
-    p.add_argument("--out", default=None, help="write the per-subject netCDF here")
-    p.add_argument("--summary", default=None, help="write the JSON summary here")
-
-
-def _run_muscle_forces(args):
-    # Ipopt's MUMPS runs on small sparse blocks: threaded BLAS only adds system time
-    # (benchmarks/README.md). One thread unless the user says otherwise.
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    from .io import write_netcdf, write_text_atomic
-    from .stages.muscle_forces import TIMING_KEYS, muscle_forces
-
-    config = _config(args, {"scheme": ("muscle_forces", "scheme"),
-                            "steps": ("muscle_forces", "n_steps")})
-    ds, summ = muscle_forces(args.subject, config, angles=args.angles)
-    if args.out:
-        write_netcdf(ds, args.out)
-    if args.summary:                # the same for the same inputs: no timings
-        record = {k: v for k, v in summ.items() if k not in TIMING_KEYS}
-        write_text_atomic(args.summary, json.dumps(record, indent=2) + "\n")
-    text = (f"subject {summ['subject']} ({summ['scheme']}, {summ['steps']} steps"
-            f"{', SYNTHETIC kinematics' if summ['synthetic'] else ''}): max compression "
-            f"{summ['max_compression_N']:.1f} N, max shear {summ['max_shear_N']:.1f} N, "
-            f"EOM residual {summ['max_eom_residual']:.1e}, solved in "
-            f"{summ['solve_time_s']:.1f} s\n"
-            + "  ".join(f"{g} {100 * a:.0f}%" for g, a in summ["max_activation"].items()))
-    return summ, text
-
-
-def _args_tables_6(p):
-    p.add_argument("results", help="directory of sub<k>.nc (muscle-forces outputs)")
-    p.add_argument("--params", default=None, help="params.yaml: only model.subjects")
-    p.add_argument("--out", required=True, help="output CSV")
-
-
-def _run_tables_6(args):
-    from .stages.tables import result_paths, tables_6
-
-    rows = tables_6(result_paths(args.results, _config(args).model.subjects), args.out)
-    return {"rows": rows}, f"{len(rows)} rows → {args.out}"
+#: Options of ``muscle-forces`` that override single fields: dest → (section, field).
+_MUSCLE_FIELDS = {"scheme": ("muscle_forces", "scheme"), "steps": ("muscle_forces", "n_steps"),
+                  "bound_set": ("muscle_forces", "bound_set")}
 
 
 def _args_params(p):
@@ -504,13 +426,17 @@ COMMANDS = {
     "book": ("render the executed chapter notebooks into a static HTML book (offline)",
              _args_book, _run_book),
     "synth-cycles": ("write the SYNTHETIC flexion-extension cycle of each model subject",
-                     _args_synth_cycles, _run_synth_cycles),
+                     cm.args_synth_cycles, cm.run_synth_cycles),
     "rest-lengths": ("disc rest lengths and standing S1 loads of a model subject (Appendix C)",
-                     _args_rest_lengths, _run_rest_lengths),
+                     cm.args_rest_lengths, lambda args: cm.run_rest_lengths(args, _config(args))),
     "muscle-forces": ("muscle activations and S1 loads over one cycle (Pyomo + Ipopt)",
-                      _args_muscle_forces, _run_muscle_forces),
+                      cm.args_muscle_forces,
+                      lambda args: cm.run_muscle_forces(args, _config(args, _MUSCLE_FIELDS))),
+    "moment-arms": ("moment arm of each muscle group about each lumbar level, upright and at "
+                    "peak flexion", cm.args_moment_arms,
+                    lambda args: cm.run_moment_arms(args, _config(args))),
     "tables-6": ("Tables 6.4 and 6.5 beside the dissertation's, from muscle-force results",
-                 _args_tables_6, _run_tables_6),
+                 cm.args_tables_6, lambda args: cm.run_tables_6(args, _config(args))),
     "cohort": ("analyse every trial of a directory (parallel, Dask), ANOVA of λmax",
                _args_cohort, _run_cohort),
     "params": ("print the study parameters (the defaults, or --params checked and completed) "

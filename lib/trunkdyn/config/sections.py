@@ -328,7 +328,9 @@ class MuscleForces(Section):
     cost: CostParameters = CostParameters()
     bounds: Bounds = Bounds()
     bound_set: Literal["appendix_b", "relaxed"] = Field(
-        "appendix_b", description="appendix_b: the bounds above (Appendix B); relaxed: "
+        "relaxed", description="appendix_b: the bounds above (Appendix B); relaxed (default: "
+                               "with muscles that cannot push and a moving abdominal wall, "
+                               "Appendix B's bounds leave subject 1 infeasible): "
                                   "relaxed_bounds. Appendix B's z >= 5.5 mm at L5-S1 caps its "
                                   "axial force at 200 N/mm x (10.23 - 5.5) mm = 946 N and "
                                   "|vz| <= 5 mm/s its rate at 1000 N/s; relaxed: "

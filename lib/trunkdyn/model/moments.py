@@ -28,7 +28,7 @@ from . import actuation as act
 from .anthropometry import DISCS
 
 __all__ = ["EXTENSORS", "ABDOMINALS", "FLEXORS", "SHARE_KEYS", "level_moment_arms",
-           "moment_arm_table", "group_moment_arms", "moment_shares", "share_category",
+           "moment_arm_table", "crosses", "group_moment_arms", "moment_shares", "share_category",
            "peak_flexion_step"]
 
 #: Back extensors (Table 6.4's ES, pars lumborum parts and multifidus).
@@ -68,18 +68,35 @@ def moment_arm_table(muscles, heights, q) -> np.ndarray:
                      for b, p in zip(muscles.point_body, muscles.point_local)])
 
 
+def crosses(muscles) -> np.ndarray:
+    """(n, 6) booleans: pair k has points both on the bodies 0 … j and below them."""
+    out = np.zeros((len(muscles), len(DISCS)), bool)
+    for k, b in enumerate(muscles.point_body):
+        b = np.asarray(b)
+        for j in range(len(DISCS)):
+            out[k, j] = bool(np.any(b <= j) and np.any(b > j))
+    return out
+
+
 def group_moment_arms(muscles, arms, f_max) -> dict:
-    """Per group: the f_max-weighted mean moment arm per level and its pairs' smallest and
-    largest, ``{group: {"mean_m": {disc: r}, "min_m": …, "max_m": …}}``; ``arms`` (n, 6)."""
+    """Per group and level, over the group's pairs that cross the level: the
+    f_max-weighted mean moment arm and the smallest and largest, ``{group: {"mean_m":
+    {disc: r}, "min_m": …, "max_m": …}}`` (``None`` where no pair crosses); ``arms`` (n, 6)."""
     arms = np.asarray(arms, float)
     f_max = np.asarray(f_max, float)
+    cross = crosses(muscles)
     out = {}
     for g in muscles.group_names():
         idx = muscles.group_index(g)
-        mean = arms[idx].T @ f_max[idx] / f_max[idx].sum()
-        out[g] = {"mean_m": dict(zip(DISCS, mean.tolist())),
-                  "min_m": dict(zip(DISCS, arms[idx].min(0).tolist())),
-                  "max_m": dict(zip(DISCS, arms[idx].max(0).tolist()))}
+        res: dict = {"mean_m": {}, "min_m": {}, "max_m": {}}
+        for j, d in enumerate(DISCS):
+            sel = idx[cross[idx, j]]
+            none = len(sel) == 0
+            res["mean_m"][d] = None if none else float(arms[sel, j] @ f_max[sel]
+                                                       / f_max[sel].sum())
+            res["min_m"][d] = None if none else float(arms[sel, j].min())
+            res["max_m"][d] = None if none else float(arms[sel, j].max())
+        out[g] = res
     return out
 
 

@@ -1,0 +1,126 @@
+"""The model commands of ``trunkdyn`` (Chapters 5-6): their options and runs.
+
+Each ``run_*`` takes the parsed arguments and the configuration :mod:`trunkdyn.cli` has
+read (``--params`` with the command's overrides) and returns ``(payload, text)``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+
+__all__ = ["add_params", "args_synth_cycles", "run_synth_cycles", "args_rest_lengths",
+           "run_rest_lengths", "args_muscle_forces", "run_muscle_forces", "args_moment_arms",
+           "run_moment_arms", "args_tables_6", "run_tables_6"]
+
+
+def add_params(p, sections: str) -> None:
+    p.add_argument("--params", default=None, metavar="PARAMS_YAML",
+                   help=f"study parameters (sections {sections}; default: the library's "
+                        "defaults, the same as the committed params.yaml)")
+
+
+def args_synth_cycles(p):
+    p.add_argument("--out", required=True, help="output directory (sub<k>_angles.csv)")
+
+
+def run_synth_cycles(args):
+    from .stages.cycles import synthetic_cycles
+
+    paths = synthetic_cycles(args.out)
+    return {"files": paths, "synthetic": True}, "SYNTHETIC cycles: " + ", ".join(paths)
+
+
+def args_rest_lengths(p):
+    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
+    add_params(p, "model")
+    p.add_argument("--out", default=None, help="write the JSON report here")
+
+
+def run_rest_lengths(args, config):
+    from .io import write_text_atomic
+    from .stages.rest_lengths import rest_lengths
+
+    report = rest_lengths(args.subject, config.model)
+    if args.out:
+        write_text_atomic(args.out, json.dumps(report, indent=2) + "\n")
+    text = "\n".join(f"{d}: {v:.3f} mm (Appendix C {report['appendix_c']['rest_lengths_mm'][d]:.2f})"
+                     for d, v in report["rest_lengths_mm"].items())
+    text += (f"\nstanding S1 compression {report['standing_compression_N']:.2f} N, "
+             f"shear {report['standing_shear_N']:.2f} N")
+    return report, text
+
+
+def args_muscle_forces(p):
+    from .config import DEFAULTS
+
+    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
+    p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
+                   help=f"solution scheme (default: params.yaml, {DEFAULTS.muscle_forces.scheme})")
+    p.add_argument("--angles", default=None,
+                   help="CSV of time, trunk and lumbar angle with units in the header "
+                        "(default: the subject's SYNTHETIC cycle)")
+    add_params(p, "model, muscle_forces")
+    p.add_argument("--bound-set", choices=("appendix_b", "relaxed"), default=None,
+                   help="bounds of the translations (default: params.yaml, "
+                        f"{DEFAULTS.muscle_forces.bound_set})")
+    p.add_argument("--steps", type=int, default=None,
+                   help=f"time steps per cycle (default {DEFAULTS.muscle_forces.n_steps})")
+    p.add_argument("--out", default=None, help="write the per-subject netCDF here")
+    p.add_argument("--summary", default=None, help="write the JSON summary here")
+
+
+def run_muscle_forces(args, config):
+    # Ipopt's MUMPS runs on small sparse blocks: threaded BLAS only adds system time
+    # (benchmarks/README.md). One thread unless the user says otherwise.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    from .io import write_netcdf, write_text_atomic
+    from .stages.muscle_forces import TIMING_KEYS, muscle_forces
+
+    ds, summ = muscle_forces(args.subject, config, angles=args.angles)
+    if args.out:
+        write_netcdf(ds, args.out)
+    if args.summary:                # the same for the same inputs: no timings
+        record = {k: v for k, v in summ.items() if k not in TIMING_KEYS}
+        write_text_atomic(args.summary, json.dumps(record, indent=2) + "\n")
+    text = (f"subject {summ['subject']} ({summ['scheme']}, {summ['steps']} steps"
+            f"{', SYNTHETIC kinematics' if summ['synthetic'] else ''}): max compression "
+            f"{summ['max_compression_N']:.1f} N, max shear {summ['max_shear_N']:.1f} N, "
+            f"EOM residual {summ['max_eom_residual']:.1e}, solved in "
+            f"{summ['solve_time_s']:.1f} s\n"
+            + "  ".join(f"{g} {100 * a:.0f}%" for g, a in summ["max_activation"].items()))
+    return summ, text
+
+
+def args_tables_6(p):
+    p.add_argument("results", help="directory of sub<k>.nc (muscle-forces outputs)")
+    p.add_argument("--params", default=None, help="params.yaml: only model.subjects")
+    p.add_argument("--out", required=True, help="output CSV")
+
+
+def run_tables_6(args, config):
+    from .stages.tables import result_paths, tables_6
+
+    rows = tables_6(result_paths(args.results, config.model.subjects), args.out)
+    return {"rows": rows}, f"{len(rows)} rows → {args.out}"
+
+
+def args_moment_arms(p):
+    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
+    p.add_argument("--angles", default=None,
+                   help="CSV of time, trunk and lumbar angle (default: the SYNTHETIC cycle)")
+    add_params(p, "model")
+
+
+def run_moment_arms(args, config):
+    from .stages.moment_arms import moment_arms
+
+    out = moment_arms(args.subject, config.model, angles=args.angles)
+    lines = [f"subject {out['subject']}: moment arms about L5-S1, cm (extension +), upright → "
+             f"peak flexion (thorax {out['peak_flexion_deg']['thorax']:.1f} deg)"]
+    for g, up in out["upright"].items():
+        a, b = up["mean_m"]["L5-S1"], out["peak_flexion"][g]["mean_m"]["L5-S1"]
+        if a is not None:
+            lines.append(f"  {g:5s} {100 * a:7.1f} → {100 * b:7.1f}")
+    return out, "\n".join(lines)
