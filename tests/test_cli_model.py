@@ -72,7 +72,8 @@ def test_muscle_forces_json_contract_on_a_short_cycle(cli, tmp_path):
     assert "SYNTHETIC" in angles.read_text().splitlines()[0] or "synthetic" in angles.read_text()
     runs = []
     for k in (1, 2):                    # the files are the same for the same inputs
-        res = cli("muscle-forces", "--subject", "1", "--angles", angles, "--steps", "6",
+        res = cli("muscle-forces", "--subject", "1", "--angles", angles, "--steps", "8",
+                  "--scheme", "per-step",
                   "--out", tmp_path / f"s{k}.nc", "--summary", tmp_path / f"s{k}.json",
                   "--json")
         assert res.returncode == 0, res.stderr
@@ -84,7 +85,7 @@ def test_muscle_forces_json_contract_on_a_short_cycle(cli, tmp_path):
     for key in ("max_compression_N", "max_shear_N", "max_activation", "steps", "failed_steps",
                 "max_eom_residual", "solve_time_s"):
         assert key in out
-    assert out["steps"] == 6 and out["failed_steps"] == []
+    assert out["steps"] == 8 and out["failed_steps"] == []
     assert out["max_eom_residual"] < 1e-6
     assert set(out["max_activation"]) >= {"RA", "ES", "MF", "PS", "QL"}
     assert all(-1e-8 <= v <= 1 + 1e-8 for v in out["max_activation"].values())

@@ -307,7 +307,10 @@ def test_notebook_06_reduced(tmp_path, tiny_muscle_results):
                                   "tables_csv": str(r["tables"]),
                                   "params_path": str(r["params_path"]), "explore_step": 3})
     text, images = notebook_outputs(nb)
-    assert images == 3                     # subject 1's panels, S1 loads, the re-solved step
+    assert images == 4                     # subject 1's panels, S1 loads, moment shares,
+    #                                        the re-solved step
+    assert "demand (N·m)" in text and "largest pair" in text
+    assert "compression_cap_N" in text
     assert "Ipopt: Solve_Succeeded" in text and "EOM residual" in text
     assert "interactive controls" in text
     saved = (tmp_path / "06.ipynb").read_text(encoding="utf-8")

@@ -433,7 +433,10 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
     mus = setup.muscles
     h = setup.subject.height
     q, qd, qdd = _states(problem, solution.x, kin)
-    alpha = solution.x[:, problem.pos["alpha"]]
+    # Ipopt relaxes bounds by up to 1e-8 (its bound_relax_factor): activations at 0 come
+    # back as −1e-8 or so, which would show as micro-newton "pushing"; they are put on
+    # their bounds, and the residual below is that of the clipped activations.
+    alpha = np.clip(solution.x[:, problem.pos["alpha"]], 0.0, 1.0)
     n, k = alpha.shape
     model = TrunkModel(setup.subject, setup.rest, setup.props, setup.gravity)
     tension = np.zeros((n, k))

@@ -18,7 +18,7 @@ import numpy as np
 from ..config import DEFAULTS, Config, Model, MuscleForces
 
 __all__ = ["kinematics", "setup_for", "problem_for", "muscle_forces", "summary",
-           "peak_moments", "TIMING_KEYS"]
+           "peak_moments", "bound_caps", "TIMING_KEYS"]
 
 #: Keys of the summary that depend on the machine, not on the inputs: printed by the
 #: command line, kept out of the files (which are the same for the same inputs).
@@ -104,6 +104,29 @@ def muscle_forces(subject: int, config: Config = DEFAULTS, *, angles=None,
         tracemalloc.stop()
     return ds, summary(ds, failed_steps=[], peak_python_bytes=peak,
                        timings={"solve_time_s": solve_s, "build_time_s": build_s})
+
+
+def bound_caps(subject: int, config: Config = DEFAULTS, bound_set: str | None = None) -> dict:
+    """What the translation bounds allow the L5–S1 disc's axial spring to carry, N and N/s.
+
+    The axial deformation is l_y ≈ z at small L5 angles (eq. 5.5), so z ≥ z_lo caps the
+    spring's compression at k_axial (l_yr − z_lo) and |ż| ≤ v caps its rate at k_axial v
+    (the damper adds c_axial v). ``bound_set`` defaults to ``muscle_forces.bound_set``.
+    """
+    from ..config import RELAXED_BOUNDS, Bounds
+
+    mf = config.muscle_forces
+    which = bound_set or mf.bound_set
+    bounds = Bounds(**RELAXED_BOUNDS) if which == "relaxed" else mf.bounds
+    setup = setup_for(subject, config.model, kinematics(subject, mf.n_steps))
+    k, c = config.model.discs.k_axial_N_m, config.model.discs.c_axial_N_s_m
+    rest = float(setup.rest[-1][1])
+    z_lo = 1e-3 * bounds.z_mm_lower[-1]
+    v = 1e-3 * bounds.vz_mm_s_upper[-1]
+    return {"subject": subject, "bound_set": which, "rest_axial_mm": 1e3 * rest,
+            "z_lower_mm": 1e3 * z_lo, "k_axial_N_mm": k / 1e3,
+            "compression_cap_N": k * (rest - z_lo), "vz_upper_mm_s": 1e3 * v,
+            "rate_cap_N_s": k * v, "damper_N": c * v}
 
 
 def _group_columns(ds) -> dict:
