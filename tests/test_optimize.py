@@ -295,3 +295,33 @@ def test_an_infeasible_step_is_an_error_naming_it():
 def test_bounds_are_checked():
     with pytest.raises(ValueError, match="for L4 the lower bound 30.0 is above the upper"):
         fm.Bounds(z_mm_lower=(5.0, 6.0, 7.0, 6.5, 30.0, 5.5))
+
+
+def test_solved_cycle_pulls_and_its_moments_balance_the_lagrange_equations(tiny_muscle_results):
+    """No tension is negative anywhere in a solved cycle (eq. 5.10 clamped), and the
+    muscles' moment about L5–S1 at peak flexion (tension × moment arm, by virtual work)
+    equals the one the Lagrange equations demand: Σ over the six θ rows of E(q, q̇, q̈)
+    = −(muscle moment, extension positive), E without muscles (:class:`TrunkModel`)."""
+    from trunkdyn.model import geometry as geo
+    from trunkdyn.model.eom import TrunkModel
+    from trunkdyn.stages import muscle_forces as mf
+
+    r = tiny_muscle_results
+    ds, config = r["ds"], r["config"]
+    assert float(ds["tension_N"].min()) >= 0.0
+    assert float(ds["activation"].min()) >= 0.0
+    pm = mf.peak_moments(ds)
+    t = pm["step"]
+    kin = mf.kinematics(1, ds.sizes["time"])
+    setup = mf.setup_for(1, config.model, kin)
+    q, qd, qdd = (np.zeros(geo.N_DOF) for _ in range(3))
+    q[0::3], q[1::3], q[2::3] = ds.theta_rad.values[t], ds.y_m.values[t], ds.z_m.values[t]
+    qd[0::3], qd[1::3], qd[2::3] = (kin.theta_dot.values[t], ds.y_dot_m_s.values[t],
+                                    ds.z_dot_m_s.values[t])
+    qdd[0::3], qdd[1::3], qdd[2::3] = (kin.theta_ddot.values[t], ds.y_ddot_m_s2.values[t],
+                                       ds.z_ddot_m_s2.values[t])
+    e = TrunkModel(setup.subject, setup.rest, setup.props, setup.gravity).residual(q, qd, qdd)
+    muscles = sum(v for k, v in pm["moment_N_m"].items() if k != "discs")
+    assert abs(muscles) > 5.0                                   # the muscles do carry load
+    assert muscles == pytest.approx(-e[0::3].sum(), abs=1e-5)
+    assert sum(pm["share"].values()) == pytest.approx(1.0)
