@@ -191,8 +191,10 @@ def test_simultaneous_scheme_satisfies_the_model(problem):
     power = (ds.muscle_mass_kg * (37 * np.sin(ds.activation * np.pi / 2)
                                   + 55.5 * (1 - np.cos(ds.activation * np.pi / 2)))).sum()
     assert float(power) == pytest.approx(sol.objective, rel=1e-6)
-    # bounds of Appendix B hold
-    assert float(ds.z_m.min()) >= 5e-3 - 1e-9 and float(ds.z_dot_m_s.max()) <= 5e-3 + 1e-9
+    # the problem's bounds hold (the configured set, muscle_forces.bound_set)
+    b = prob.bounds
+    assert np.all(ds.z_m.values >= 1e-3 * np.array(b.z_mm_lower) - 1e-9)
+    assert np.all(ds.z_dot_m_s.values <= 1e-3 * np.array(b.vz_mm_s_upper) + 1e-9)
     # the loads are in N and compression is positive (trunk weight at least)
     assert float(ds.s1_compression_N.min()) > 0.5 * prob.setup.subject.trunk_weight_N
 

@@ -434,9 +434,11 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
     h = setup.subject.height
     q, qd, qdd = _states(problem, solution.x, kin)
     # Ipopt relaxes bounds by up to 1e-8 (its bound_relax_factor): activations at 0 come
-    # back as −1e-8 or so, which would show as micro-newton "pushing"; they are put on
-    # their bounds, and the residual below is that of the clipped activations.
-    alpha = np.clip(solution.x[:, problem.pos["alpha"]], 0.0, 1.0)
+    # back as −1e-8, which would show as micro-newton "pushing". The residual is that of
+    # the solver's point (raw activations); activations and tensions are reported on
+    # their bounds, which changes a tension by at most 1e-8 f_o g⁺ (≈ 1e-5 N).
+    raw = solution.x[:, problem.pos["alpha"]]
+    alpha = np.clip(raw, 0.0, 1.0)
     n, k = alpha.shape
     model = TrunkModel(setup.subject, setup.rest, setup.props, setup.gravity)
     tension = np.zeros((n, k))
@@ -456,9 +458,9 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
             jac = act.path_jacobians(q[t], h, bodies, local)
             length[t, m_i] = act.path_length(pts)
             rate = act.path_length_rate(pts, jac, qd[t])
-            f = act.hill_tension(alpha[t, m_i], setup.f_max_N[m_i], length[t, m_i], rate,
+            f = act.hill_tension(raw[t, m_i], setup.f_max_N[m_i], length[t, m_i], rate,
                                  setup.rest_length_m[m_i], setup.hill)
-            tension[t, m_i] = f
+            tension[t, m_i] = f * alpha[t, m_i] / raw[t, m_i] if raw[t, m_i] != 0 else 0.0
             unit = np.asarray(act.generalized_force(act.node_forces(pts, 1.0), jac))
             gen += f * unit
             arms[t, m_i] = -np.cumsum(unit[0::3])          # model.moments.level_moment_arms
