@@ -96,10 +96,10 @@ def test_stiffer_discs_change_the_solution(tiny_muscle_results):
     m = r["config"].model.discs
     base = explore.resolve_step(1, 3, r["config"], stored=r["nc"])
     stiff = explore.resolve_step(1, 3, r["config"], stored=r["nc"],
-                                 k_axial_N_m=2 * m.k_axial_N_m,
-                                 k_shear_N_m=2 * m.k_shear_N_m,
-                                 k_rot_N_m_rad=2 * m.k_rot_N_m_rad)
-    assert stiff.parameters["k_axial_N_m"] == 2 * m.k_axial_N_m
+                                 k_axial_N_m=1.2 * m.k_axial_N_m,
+                                 k_shear_N_m=1.2 * m.k_shear_N_m,
+                                 k_rot_N_m_rad=1.2 * m.k_rot_N_m_rad)
+    assert stiff.parameters["k_axial_N_m"] == 1.2 * m.k_axial_N_m
     assert stiff.solved
     diff = max(abs(stiff.group_activation[g] - base.group_activation[g])
                for g in base.group_activation)

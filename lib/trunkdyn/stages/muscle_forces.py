@@ -166,11 +166,13 @@ def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
         "max_eom_residual": float(ds.attrs["max_eom_residual"]),
         "objective_W": float(ds.attrs["objective_W"]),
         "ipopt_status": ds.attrs["ipopt_status"],
-        "min_tension_N": float(ds["tension_N"].min()),
-        "max_fascicle_activation": {g: float(ds["activation"].values[:, idx].max())
-                                    for g, idx in _group_columns(ds).items()},
-        "moment_share_peak": peak_moments(ds)["share"],
     }
+    if all(v in ds for v in ("tension_N", "activation", "moment_arm_m")):  # a full result
+        out.update({
+            "min_tension_N": float(ds["tension_N"].min()),
+            "max_fascicle_activation": {g: float(ds["activation"].values[:, idx].max())
+                                        for g, idx in _group_columns(ds).items()},
+            "moment_share_peak": peak_moments(ds)["share"]})
     out.update({k: float(v) for k, v in (timings or {}).items()})
     if peak_python_bytes is not None:
         out["peak_python_MiB"] = peak_python_bytes / 2 ** 20
