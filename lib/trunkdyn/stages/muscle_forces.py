@@ -18,7 +18,7 @@ import numpy as np
 from ..config import DEFAULTS, Config, Model, MuscleForces
 
 __all__ = ["kinematics", "setup_for", "problem_for", "muscle_forces", "summary",
-           "TIMING_KEYS"]
+           "peak_moments", "bound_caps", "TIMING_KEYS"]
 
 #: Keys of the summary that depend on the machine, not on the inputs: printed by the
 #: command line, kept out of the files (which are the same for the same inputs).
@@ -57,7 +57,8 @@ def setup_for(subject: int, model: Model = DEFAULTS.model, kin=None):
         # cycle_start: the cycle closes where it starts; mean: the cycle's mean posture
         q0[0::3] = theta[-1] if posture == "cycle_start" else theta.mean(0)
     rest = rest_lengths(s, model.discs, model.gravity_m_s2, q_standing=q0)
-    muscles = myotorso_muscles(s, project_force=model.project_oblique_force)
+    muscles = myotorso_muscles(s, project_force=model.project_oblique_force,
+                               abdominal_wall=model.abdominal_wall)
     return make_setup(s, muscles, hill=model.hill, props=model.discs,
                       gravity=model.gravity_m_s2, rest=rest)
 
@@ -105,6 +106,49 @@ def muscle_forces(subject: int, config: Config = DEFAULTS, *, angles=None,
                        timings={"solve_time_s": solve_s, "build_time_s": build_s})
 
 
+def bound_caps(subject: int, config: Config = DEFAULTS, bound_set: str | None = None) -> dict:
+    """What the translation bounds allow the L5–S1 disc's axial spring to carry, N and N/s.
+
+    The axial deformation is l_y ≈ z at small L5 angles (eq. 5.5), so z ≥ z_lo caps the
+    spring's compression at k_axial (l_yr − z_lo) and |ż| ≤ v caps its rate at k_axial v
+    (the damper adds c_axial v). ``bound_set`` defaults to ``muscle_forces.bound_set``.
+    """
+    from ..config import RELAXED_BOUNDS, Bounds
+
+    mf = config.muscle_forces
+    which = bound_set or mf.bound_set
+    bounds = Bounds(**RELAXED_BOUNDS) if which == "relaxed" else mf.bounds
+    setup = setup_for(subject, config.model, kinematics(subject, mf.n_steps))
+    k, c = config.model.discs.k_axial_N_m, config.model.discs.c_axial_N_s_m
+    rest = float(setup.rest[-1][1])
+    z_lo = 1e-3 * bounds.z_mm_lower[-1]
+    v = 1e-3 * bounds.vz_mm_s_upper[-1]
+    return {"subject": subject, "bound_set": which, "rest_axial_mm": 1e3 * rest,
+            "z_lower_mm": 1e3 * z_lo, "k_axial_N_mm": k / 1e3,
+            "compression_cap_N": k * (rest - z_lo), "vz_upper_mm_s": 1e3 * v,
+            "rate_cap_N_s": k * v, "damper_N": c * v}
+
+
+def _group_columns(ds) -> dict:
+    groups = [str(g) for g in ds["muscle_group"].values]
+    return {g: np.array([i for i, x in enumerate(groups) if x == g])
+            for g in dict.fromkeys(groups)}
+
+
+def peak_moments(ds, step: int | None = None) -> dict:
+    """Moments about L5–S1 at peak flexion (or ``step``) and their shares of the demand
+    (:func:`trunkdyn.model.moments.moment_shares`), with the step and its time."""
+    from ..model import moments as mo
+
+    t = mo.peak_flexion_step(ds["theta_rad"].values) if step is None else int(step)
+    out = mo.moment_shares([str(g) for g in ds["muscle_group"].values],
+                           ds["tension_N"].values[t],
+                           ds["moment_arm_m"].sel(disc="L5-S1").values[t],
+                           float(ds["disc_moment_N_m"].sel(disc="L5-S1").values[t]))
+    out.update(step=t, time_s=float(ds["time"].values[t]))
+    return out
+
+
 def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
     """The JSON summary of a muscle-force Dataset (keys fixed by the CLI contract);
     ``timings`` (seconds, :data:`TIMING_KEYS`) are added when given."""
@@ -123,6 +167,12 @@ def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
         "objective_W": float(ds.attrs["objective_W"]),
         "ipopt_status": ds.attrs["ipopt_status"],
     }
+    if all(v in ds for v in ("tension_N", "activation", "moment_arm_m")):  # a full result
+        out.update({
+            "min_tension_N": float(ds["tension_N"].min()),
+            "max_fascicle_activation": {g: float(ds["activation"].values[:, idx].max())
+                                        for g, idx in _group_columns(ds).items()},
+            "moment_share_peak": peak_moments(ds)["share"]})
     out.update({k: float(v) for k, v in (timings or {}).items()})
     if peak_python_bytes is not None:
         out["peak_python_MiB"] = peak_python_bytes / 2 ** 20
