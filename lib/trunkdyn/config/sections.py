@@ -229,7 +229,13 @@ class Model(Section):
     """The 18-DOF sagittal trunk model (Chapters 5-6; lib/trunkdyn/model documents every term)."""
 
     subjects: tuple[Annotated[int, Field(ge=1, le=5)], ...] = Field(
-        (1, 2, 3, 4, 5), min_length=1, description="the dissertation's five modelled subjects (Table 6.1)")
+        (1, 2, 4), min_length=1,
+        description="modelled subjects of the dissertation's five (Table 6.1). Subjects 3 "
+                    "and 5 are left out by default: with the corrected model (abdominal wall "
+                    "on the skeleton, muscles that cannot push) Ipopt finds no solution of "
+                    "their cycles under either bound set (subject 5 reported locally "
+                    "infeasible, subject 3 at 500 iterations; notebook 6); [1, 2, 3, 4, 5] "
+                    "runs all five and names the failing step")
     gravity_m_s2: PositiveFloat = Field(9.81, description="m/s^2 (reproduces Appendix C's standing compression)")
     discs: DiscProperties = DiscProperties()
     hill: HillParameters = HillParameters()
