@@ -103,19 +103,20 @@ def _check_reruns(repo, dvc, run, targets, rerun: bool = True) -> None:
 
 def test_dvc_pipeline_reduced(tmp_path):
     """`dvc repro` of the study's results on two subjects with short trials and one model
-    subject over an 8-step cycle: every stage they need runs, and the reruns are the ones
-    the parameters ask for (the notebook, book and verify stages read these results; each
+    subject over an 8-step cycle, interrupted and run again: every stage they need runs,
+    and the reruns are the ones the parameters ask for (the notebook, book and verify stages read these results; each
     is tested on its own in test_notebook, test_report and test_book, and all of them in
     the slow test below)."""
     repo, dvc, env, run = _dvc_repo(tmp_path, _reduced_study)
-    first = run(str(dvc), "repro", *STUDY_TARGETS)
-    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
-    stages = set(re.findall(r"Running stage '([^']+)'", first.stdout))
-    assert {"synth", "aggregate", "model_cycles", "muscle_forces@1", *STUDY_TARGETS} <= stages
-    assert sum(s.startswith("trials@") for s in stages) == 2 * 8
+    # Killed in its first trials stage and run again (_interrupt_and_rerun: rc 0, sound
+    # outputs, `dvc status` clean); the rerun runs every stage the kill left undone.
+    again = _interrupt_and_rerun(repo, dvc, env, run, list(STUDY_TARGETS))
+    stages = set(re.findall(r"Running stage '([^']+)'", again.stdout))
+    assert {"aggregate", "model_cycles", "muscle_forces@1", *STUDY_TARGETS} <= stages
+    assert 0 < sum(s.startswith("trials@") for s in stages) < 2 * 8
+    assert len(list((repo / "results/trials").glob("*/*.nc"))) == 2 * 8 * 2
     assert (repo / "results/stability.nc").exists()
     assert (repo / "results/muscles/sub1.nc").exists()
-    _check_outputs_sound(repo)
     _check_reruns(repo, dvc, run, STUDY_TARGETS, rerun=False)
 
 
@@ -288,27 +289,7 @@ def _interrupt_and_rerun(repo, dvc, env, run, targets: list[str]) -> None:
     status = run(str(dvc), "status", *targets)
     assert status.returncode == 0, status.stderr
     assert "up to date" in status.stdout, status.stdout
-
-
-def _tiny_cohort(params: dict) -> None:
-    """One SYNTHETIC subject, two conditions, 30-s trials analysed over 10 cycles."""
-    params["cohort"]["subjects"] = ["S01"]
-    params["cohort"]["conditions"] = ["before_symmetric_constrained",
-                                      "after_symmetric_constrained"]
-    params["synth"]["duration_s"] = 30.0
-    params["preprocess"].update(drop_first=2, keep=10, drop_last=1, n_samples=3000)
-
-
-def test_interrupted_dvc_repro_reruns_cleanly_reduced(tmp_path):
-    """synth → trials → aggregate (and a JSON stage) on a tiny cohort, killed in the
-    first trials stage and run again."""
-    import xarray as xr
-
-    repo, dvc, env, run = _dvc_repo(tmp_path, _tiny_cohort)
-    _interrupt_and_rerun(repo, dvc, env, run, ["aggregate", "stats_published"])
-    with xr.open_dataset(repo / "results/stability.nc", engine="scipy") as ds:
-        assert int(ds.attrs["trials"]) == 4
-    assert (repo / "results/stats/published.json").exists()
+    return again
 
 
 @pytest.mark.slow
