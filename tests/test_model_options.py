@@ -309,3 +309,18 @@ def test_passive_balance_gravity_is_minus_the_potentials_derivative():
         down[0:3 * (j + 1):3] -= eps
         assert bal["gravity"][disc] == pytest.approx(-(v_g(up) - v_g(down)) / (2 * eps),
                                                      rel=1e-6)
+
+
+def test_defended_range_in_body_weights_is_wilkes_pressure_over_his_volunteers_weight():
+    """1.1 MPa × 15 cm² / 1.5 = 1100 N and × 20 cm² = 1467 N over 70 kg × 9.81 m/s²: 1.60
+    and 2.14 body weights; the musculoskeletal model's 1.748 BW at 20° lies inside, so
+    the lower end is Wilke's. Changing the volunteer's mass moves both ends."""
+    from trunkdyn.report.literature import anchors, defended_range_bw
+
+    low, high = defended_range_bw()
+    assert low == pytest.approx(1100.0 / (70 * 9.81), rel=1e-9)
+    assert high == pytest.approx(1.1e6 * 20e-4 / 1.5 / (70 * 9.81), rel=1e-9)
+    rows = anchors()
+    rows["wilke_mass"] = {**rows["wilke_mass"], "value": 80.0}
+    low80, high80 = defended_range_bw(rows)
+    assert high80 == pytest.approx(high * 70 / 80) and low80 < low

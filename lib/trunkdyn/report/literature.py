@@ -2,13 +2,14 @@
 
 :func:`anchors` reads the cited rows; :func:`wilke_forces` converts Wilke et al.'s (1999)
 pressures into axial forces with the cited factor and area
-(:func:`trunkdyn.model.statics.disc_force_from_pressure`); :func:`anchor_table` sets a
+(:func:`trunkdyn.model.statics.disc_force_from_pressure`); :func:`defended_range_bw` is the
+range of peak compression notebook 6 defends, in body weights; :func:`anchor_table` sets a
 subject's S1 loads beside them. No number is typed in here: all come from the CSV.
 """
 
 from __future__ import annotations
 
-__all__ = ["anchors", "wilke_forces", "anchor_table"]
+__all__ = ["anchors", "wilke_forces", "defended_range_bw", "anchor_table"]
 
 
 def anchors(name: str = "s1_anchors.csv") -> dict:
@@ -32,9 +33,25 @@ def wilke_forces(rows: dict | None = None, area_cm2: float | None = None) -> dic
     return out
 
 
+def defended_range_bw(rows: dict | None = None, gravity_m_s2: float = 9.81) -> tuple:
+    """The range of an unloaded flexion's peak lumbar compression, in body weights: from the
+    smaller of the musculoskeletal model's 20°-flexion compression and Wilke et al.'s
+    flexed pressure converted with the small end-plate area, to that pressure converted
+    with the large area; Wilke's forces divided by the weight of his 70-kg volunteer
+    (rows ``endplate_area_low``/``_high``, ``wilke_mass``). Body weights, not newtons:
+    Wilke's is one volunteer, the model's subjects weigh 57–77 kg (Table 6.1)."""
+    rows = anchors() if rows is None else rows
+    weight = rows["wilke_mass"]["value"] * gravity_m_s2
+    low, high = (wilke_forces(rows, rows[f"endplate_area_{k}"]["value"])["flexed"] / weight
+                 for k in ("low", "high"))
+    msk = rows["msk_flexion20_compression"]["value"] / 100.0
+    return min(low, msk), high
+
+
 def anchor_table(loads: dict, body_weight_N: dict, rows: dict | None = None):
     """One row per subject: the model's standing, peak-flexion and maximum compression
-    (``loads[k]`` with those keys, N) beside Wilke's converted forces and the
+    (``loads[k]`` with those keys, N), the maximum in body weights and whether it lies in
+    :func:`defended_range_bw`, beside Wilke's converted forces and the
     musculoskeletal model's 20°-flexion L4–L5 compression in N for that subject's body
     weight (``body_weight_N[k]``)."""
     import pandas as pd
@@ -42,9 +59,13 @@ def anchor_table(loads: dict, body_weight_N: dict, rows: dict | None = None):
     rows = anchors() if rows is None else rows
     w = wilke_forces(rows)
     msk = rows["msk_flexion20_compression"]["value"] / 100.0
+    low, high = defended_range_bw(rows)
     out = []
     for k, ld in loads.items():
+        bw = ld["maximum"] / body_weight_N[k]
         out.append({"subject": k, **{f"model {q} (N)": v for q, v in ld.items()},
+                    "model maximum (body weights)": bw,
+                    f"within {low:.2f}-{high:.2f} BW": bool(low <= bw <= high),
                     "model peak / standing": ld["at peak flexion"] / ld["standing"],
                     "Wilke standing (N)": w["standing"], "Wilke flexed (N)": w["flexed"],
                     "Wilke flexed / standing": w["ratio"],
