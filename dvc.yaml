@@ -228,16 +228,19 @@ stages:
 
   spine_stability:
     # The fatigued trunk (Ch. 3: extensor strength 64.24 % after fatigue, 75.01 % after
-    # recovery; model.strength): each subject's cycle solved again with the weaker groups.
+    # recovery; model.strength): each subject's cycle solved again with the weaker groups,
+    # started from the fresh optimum of the muscle_forces stage.
     matrix:
       subject: ${model.subjects}
       strength: ["0.6424", "0.7501"]
     cmd: >-
       trunkdyn spine-stability --subject ${item.subject} --strength ${item.strength}
       --angles data/synthetic_cycles/sub${item.subject}_angles.csv --params params.yaml
+      --solved results/muscles/sub${item.subject}.nc
       --out results/spine_stability/sub${item.subject}_s${item.strength}.nc
       --summary results/spine_stability/sub${item.subject}_s${item.strength}.json
     deps:
+      - results/muscles/sub${item.subject}.nc
       - data/synthetic_cycles/sub${item.subject}_angles.csv
       - lib/trunkdyn/model
       - lib/trunkdyn/optimize

@@ -130,6 +130,34 @@ def test_stored_fresh_cycle_gives_the_solved_stability(cli, tmp_path):
                        rtol=1e-6, atol=1e-9)
     assert runs["stored"]["unstable_steps"] == runs["solved"]["unstable_steps"]
     assert runs["stored"]["objective_W"] == pytest.approx(runs["solved"]["objective_W"], rel=1e-8)
-    for extra in (["--subject", 2], ["--subject", 1, "--strength", 0.6424]):
-        bad = cli("spine-stability", *extra, "--steps", 6, "--solved", out)
+    for extra in (["--subject", 2], ["--subject", 1, "--steps", 8]):
+        bad = cli("spine-stability", "--steps", 6, *extra, "--solved", out)
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+    # a weaker strength starts from the stored fresh optimum: the same problem as from
+    # the default start (the optimum within 0.1 %; the NLP is not convex), never cheaper
+    # than the fresh cycle
+    config = DEFAULTS.model_copy(update={
+        "muscle_forces": DEFAULTS.muscle_forces.model_copy(update={"n_steps": 6}),
+        "model": DEFAULTS.model.model_copy(update={"strength": Strength(factor=0.6424)})})
+    tired = {name: ss.spine_stability(1, config, solved=start)[1]
+             for name, start in (("default start", None), ("from fresh", out))}
+    assert tired["from fresh"]["objective_W"] == pytest.approx(
+        tired["default start"]["objective_W"], rel=1e-3)
+    assert tired["from fresh"]["objective_W"] > runs["stored"]["objective_W"]
+    assert tired["from fresh"]["max_eom_residual"] < 1e-6
+
+
+def test_start_from_a_solved_cycle_is_that_solution(cycle):
+    """:func:`~trunkdyn.optimize.schemes.start_from_dataset` rebuilds the decision vectors
+    from the Dataset's activations and translations (origins from the chain, wrenches
+    from the muscles): of the problem's own solution it gives back the solution, within
+    the solver's constraint tolerance, and a Dataset of other size is refused."""
+    setup, kin, prob = cycle
+    part = kin.isel(time=slice(0, 5))
+    _, sol, ds = _solve(setup, part, prob)
+    x0 = sc.start_from_dataset(prob, ds, part)
+    scale = np.maximum(1.0, np.abs(sol.x))
+    assert np.max(np.abs(x0 - sol.x) / scale) < 1e-5
+    assert not np.allclose(x0, sc.initial_guess(prob, part))
+    with pytest.raises(InputError, match="a solved cycle of 5 steps"):
+        sc.start_from_dataset(prob, ds, kin.isel(time=slice(0, 6)))

@@ -11,8 +11,8 @@ cache (benchmarks/README.md); analysing its two trials takes a fraction of a sec
   the user (mode 0700 directory). ``stability``: import the library and analyse one small
   SYNTHETIC trial, loading every compiled kernel. ``model``: import sympy, Pyomo and
   CasADi and derive the equations of motion, their common sub-expressions and their NumPy
-  functions (cached per process), which the ten model stages (rest lengths and muscle
-  forces of five subjects) would otherwise each derive again. ``notebook``: import
+  functions (cached per process), which the model stages (rest lengths, muscle forces
+  and spine stability of five subjects) would otherwise each derive again. ``notebook``: import
   papermill, nbclient, jupyter_client and nbconvert and load the HTML exporter's templates
   (the seven chapter stages' own start-up; each still starts its own Jupyter kernel).
 - Each eligible command is then a small **client**: it sends its arguments, working
@@ -55,9 +55,10 @@ __all__ = ["COMMANDS", "DISPATCH_ENV", "ENV_WARM", "IDLE_S", "enabled", "fingerp
            "socket_path", "run", "serve"]
 
 #: Commands run warm → the profile of their server: the per-subject × condition stage
-#: (80 in the study) and the per-subject model stages (5 + 5).
+#: (80 in the study), the per-subject model stages (5 + 5) and the spine-stability stages
+#: (5 fresh cycles analysed, 10 weaker-muscle cycles solved), which build the same model.
 COMMANDS = {"trials": "stability", "rest-lengths": "model", "muscle-forces": "model",
-            "notebook": "notebook"}
+            "spine-stability": "model", "notebook": "notebook"}
 #: Environment variable: "1" forces the warm runner on, "0" off (default: on for
 #: :data:`COMMANDS` run by ``dvc repro``, which sets ``DVC_STAGE``).
 ENV_WARM = "TRUNKDYN_WARM"

@@ -192,6 +192,39 @@ def initial_guess(problem: StepProblem, kin) -> np.ndarray:
     return out
 
 
+def start_from_dataset(problem: StepProblem, ds, kin) -> np.ndarray:
+    """A starting point per step, shape (n_steps, nx), from a solved cycle ``ds`` of the
+    same subject and kinematics (:func:`to_dataset`'s variables): its activations and
+    translations, the body origins and their velocities from the chain (eq. 5.3) at those
+    postures, and the muscle wrenches of ``problem``'s own muscles in that state (so a
+    weaker model, :mod:`trunkdyn.model.fatigue`, starts from the fresh cycle's postures
+    and activations, with its own, smaller forces)."""
+    th, thd, _ = _kinematics(kin)
+    if ds.sizes.get("time") != th.shape[0] or ds.sizes.get("muscle") != len(problem.pos["alpha"]):
+        raise InputError(f"a solved cycle of {ds.sizes.get('time')} steps and "
+                         f"{ds.sizes.get('muscle')} muscles cannot start a problem of "
+                         f"{th.shape[0]} steps and {len(problem.pos['alpha'])} muscles")
+    p = problem.pos
+    h = problem.setup.subject.height
+    out = initial_guess(problem, kin)
+    mm = {"y_mm": "y_m", "z_mm": "z_m", "vy_mm_s": "y_dot_m_s", "vz_mm_s": "z_dot_m_s",
+          "ay_mm_s2": "y_ddot_m_s2", "az_mm_s2": "z_ddot_m_s2"}
+    for t in range(th.shape[0]):
+        x = out[t]
+        x[p["alpha"]] = ds["activation"].values[t]
+        for name, var in mm.items():
+            x[p[name]] = 1e3 * ds[var].values[t]
+        q, qd = np.zeros(geo.N_DOF), np.zeros(geo.N_DOF)
+        q[0::3], qd[0::3] = th[t], thd[t]
+        q[1::3], q[2::3] = ds["y_m"].values[t], ds["z_m"].values[t]
+        qd[1::3], qd[2::3] = ds["y_dot_m_s"].values[t], ds["z_dot_m_s"].values[t]
+        o, od = chain_origins(q, qd, h)
+        x[p["origin"]], x[p["origin_dot"]] = o.ravel(), od.ravel()
+        x[:] = np.clip(x, problem.nlp.lbx, problem.nlp.ubx)
+        _consistent_wrench(problem, x, th[t], thd[t])
+    return out
+
+
 def predicted_start(problem: StepProblem, x_prev: np.ndarray, theta, theta_dot) -> np.ndarray:
     """Appendix B's initial guess for a step: the previous solution, with the translations
     advanced by Newmark's rule at constant acceleration (so the start satisfies the links)

@@ -79,15 +79,25 @@ def co_activation(ds) -> dict:
 #: Ipopt's iteration limit of a weaker-muscle cycle continued from the fresh optimum
 #: (trunkdyn choice; the fresh cycle keeps the bridge's 500).
 CONTINUATION_MAX_ITER = 3000
+#: Ipopt options of a weaker-muscle cycle started from the fresh optimum (``solved``): the
+#: monotone barrier from 1e-2, since the start is close to the solution. Measured over the
+#: ten cycles of 5 subjects × 0.6424, 0.7501 (benchmarks/README.md): 1896 Ipopt
+#: iterations in all, against 2567 from the default start with the adaptive barrier
+#: (subject 5 at 0.6424: 457 against 500 + 513 continued), at optima within 0.11 W.
+CONTINUATION_OPTIONS = {"ipopt.max_iter": CONTINUATION_MAX_ITER,
+                        "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2}
 
 
-def _solve(subject, config: Config, setup, kin, margin=None, x0=None, options=None):
+def _solve(subject, config: Config, setup, kin, margin=None, x0=None, options=None,
+           start=None):
     from ..optimize import schemes as sc
     from .muscle_forces import problem_for
 
     mf = config.muscle_forces
     t0 = time.perf_counter()
     problem = problem_for(setup, kin, mf)
+    if start is not None:
+        x0 = sc.start_from_dataset(problem, start, kin)
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
     if margin is None:
@@ -102,16 +112,13 @@ def _solve(subject, config: Config, setup, kin, margin=None, x0=None, options=No
     return problem, sol, build, time.perf_counter() - t0
 
 
-def _stored_cycle(path, subject: int, config: Config, constrained: bool, n_steps: int):
-    """The fresh, unconstrained cycle the ``muscle_forces`` stage solved (its netCDF), for
-    the same subject, steps and strength 1: the same optimum, not solved twice."""
+def _stored_cycle(path, subject: int, n_steps: int):
+    """The fresh, unconstrained cycle the ``muscle_forces`` stage solved (its netCDF), of
+    the same subject and steps."""
     import xarray as xr
 
     from ..errors import InputError
 
-    if constrained or config.model.strength.factor != 1.0:
-        raise InputError("a stored muscle-force cycle is the fresh, unconstrained one: use it "
-                         "with strength 1 and without --constrained", source=str(path))
     try:
         ds = xr.load_dataset(path)
     except (OSError, ValueError) as exc:
@@ -127,8 +134,11 @@ def spine_stability(subject: int, config: Config = DEFAULTS, *, constrained: boo
     """Solve a subject's cycle with ``model.strength`` (and, if ``constrained``, the
     stability constraint of ``model.stability_margin``) and analyse its stability.
 
-    ``solved``: the ``muscle_forces`` stage's netCDF of the subject (strength 1, not
-    constrained only), analysed instead of solving the same cycle again.
+    ``solved``: the ``muscle_forces`` stage's netCDF of the subject (the fresh,
+    unconstrained optimum). At strength 1 without ``constrained`` it is analysed instead of
+    solving the same cycle again; otherwise Ipopt starts from it
+    (:func:`trunkdyn.optimize.schemes.start_from_dataset`): the weaker muscles' cycle is a
+    continuation of the fresh one.
 
     Returns (Dataset, summary dict). A cycle Ipopt cannot solve raises
     :class:`~trunkdyn.errors.SolverError` (for the constrained cycle: naming the step whose
@@ -139,29 +149,49 @@ def spine_stability(subject: int, config: Config = DEFAULTS, *, constrained: boo
 
     mf = config.muscle_forces
     kin = kinematics(subject, mf.n_steps, angles)
+    fresh_ds = None if solved is None else _stored_cycle(solved, subject,
+                                                         int(kin.sizes["time"]))
     setup = strength_setup(setup_for(subject, config.model, kin), config.model.strength)
-    if solved is not None:
-        ds = _stored_cycle(solved, subject, config, constrained, int(kin.sizes["time"]))
-        return _with_stability(ds, setup, config, subject, False, None, {})
-    try:
-        problem, sol, build, solve_s = _solve(subject, config, setup, kin)
-    except SolverError:
-        if config.model.strength.factor == 1.0 or mf.scheme == "per-step":
-            raise
-        # a continuation: the weaker muscles' cycle started from the fresh optimum
-        # (subject 5 at 0.6424 stops at Ipopt's 500 iterations from the default start)
-        _, fresh, build0, solve0 = _solve(subject, config, setup_for(subject, config.model, kin), kin)
-        problem, sol, build, solve_s = _solve(subject, config, setup, kin, x0=fresh.x,
-                                              options={"ipopt.max_iter": CONTINUATION_MAX_ITER})
-        build, solve_s = build + build0, solve_s + solve0
-    timings = {"build_time_s": build, "solve_time_s": solve_s}
-    if constrained:
-        timings["unconstrained_solve_time_s"] = solve_s
+    if fresh_ds is not None and config.model.strength.factor == 1.0:
+        if not constrained:
+            return _with_stability(fresh_ds, setup, config, subject, False, None, {})
+        # the fresh optimum is the unconstrained solution: only the constraint is solved
         problem, sol, build, solve_s = _solve(subject, config, setup, kin,
-                                              config.model.stability_margin, x0=sol.x)
-        timings.update(build_time_s=timings["build_time_s"] + build, solve_time_s=solve_s)
+                                              config.model.stability_margin, start=fresh_ds)
+        timings = {"build_time_s": build, "solve_time_s": solve_s,
+                   "unconstrained_solve_time_s": 0.0}
+    else:
+        problem, sol, timings = _unconstrained(subject, config, setup, kin, fresh_ds)
+        if constrained:
+            timings["unconstrained_solve_time_s"] = timings["solve_time_s"]
+            problem, sol, build, solve_s = _solve(subject, config, setup, kin,
+                                                  config.model.stability_margin, x0=sol.x)
+            timings.update(build_time_s=timings["build_time_s"] + build, solve_time_s=solve_s)
     ds = sc.to_dataset(problem, sol, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
     return _with_stability(ds, setup, config, subject, constrained, sol, timings)
+
+
+def _unconstrained(subject, config: Config, setup, kin, fresh_ds):
+    """The cycle with ``setup``'s strength, from the fresh optimum ``fresh_ds`` if given;
+    from the default start otherwise, and, if that fails at a reduced strength, once more
+    from a fresh solve (a continuation: subject 5 at 0.6424 stops at Ipopt's 500
+    iterations from the default start)."""
+    from .muscle_forces import setup_for
+
+    mf = config.muscle_forces
+    weaker = config.model.strength.factor != 1.0
+    try:
+        problem, sol, build, solve_s = _solve(
+            subject, config, setup, kin, start=fresh_ds,
+            options=CONTINUATION_OPTIONS if fresh_ds is not None else None)
+    except SolverError:
+        if not weaker or mf.scheme == "per-step" or fresh_ds is not None:
+            raise
+        _, fresh, build0, solve0 = _solve(subject, config, setup_for(subject, config.model, kin), kin)
+        problem, sol, build, solve_s = _solve(subject, config, setup, kin, x0=fresh.x,
+                                              options=CONTINUATION_OPTIONS)
+        build, solve_s = build + build0, solve_s + solve0
+    return problem, sol, {"build_time_s": build, "solve_time_s": solve_s}
 
 
 def _with_stability(ds, setup, config: Config, subject: int, constrained: bool, sol,
@@ -176,6 +206,8 @@ def _with_stability(ds, setup, config: Config, subject: int, constrained: bool, 
                     stability_margin_N_m_rad=float(config.model.stability_margin),
                     stiffness_gain=float(setup.hill.stiffness_gain),
                     constraint_refreezes=int(getattr(sol, "refreezes", 0)),
+                    constraint_margin_raised_by_N_m_rad=float(getattr(sol, "margin_raised_by",
+                                                                      0.0)),
                     rest_posture=config.model.rest_posture[subject - 1])
     return ds, summary(ds, timings)
 
@@ -209,6 +241,8 @@ def summary(ds, timings: dict | None = None) -> dict:
         "max_eom_residual": float(ds.attrs["max_eom_residual"]),
         "ipopt_status": ds.attrs["ipopt_status"],
         "constraint_refreezes": int(ds.attrs.get("constraint_refreezes", 0)),
+        "constraint_margin_raised_by_N_m_rad": float(
+            ds.attrs.get("constraint_margin_raised_by_N_m_rad", 0.0)),
     }
     out.update({k: float(v) for k, v in (timings or {}).items()})
     return out
