@@ -1,8 +1,10 @@
-# Experiments on the muscle-force model beyond the study (tracker issue 13), not run by
+# Experiments on the muscle-force model beyond the study (tracker issues 13 and 14), not run by
 # `dvc repro` at the repository's root (no stage there depends on them): each takes many
 # minutes of Ipopt. Run them with `dvc repro pipelines/experiments/dvc.yaml`, then
 # `dvc repro -f notebook_06` to show them in Chapter 6 (which says when they are missing).
 # Paths are relative to the repository's root (wdir).
+vars:
+  - ../../params.yaml:model
 stages:
   model_options:
     # Each option beyond the dissertation (head and arms, passive tissues, sacral slope)
@@ -41,3 +43,38 @@ stages:
           - muscle_forces
     outs:
       - results/model/penalty.csv
+
+  spine_stability_constrained:
+    # Stability-constrained recruitment (tracker issue 14, section 2): each subject's cycle
+    # with the stability index >= model.stability_margin at every step, fresh and fatigued
+    # extensors, started from the muscle_forces stage's optimum. Notebook 06b shows them
+    # beside the unconstrained cycles when present (`dvc repro -f notebook_06b`). Measured
+    # at strength 1: subjects 1, 3, 4, 5 solve in 2-5 min each; subject 2's re-freezes do
+    # not converge (trunkdyn.optimize.stability_constraint), so its stage fails with that
+    # message: `dvc repro -k pipelines/experiments/dvc.yaml` runs the others. The fatigued
+    # (0.6424) entries were not measured.
+    wdir: ../..
+    matrix:
+      subject: ${model.subjects}
+      strength: ["1", "0.6424"]
+    cmd: >-
+      trunkdyn spine-stability --subject ${item.subject} --strength ${item.strength}
+      --constrained --angles data/synthetic_cycles/sub${item.subject}_angles.csv
+      --params params.yaml --solved results/muscles/sub${item.subject}.nc
+      --out results/spine_stability/sub${item.subject}_s${item.strength}_c.nc
+      --summary results/spine_stability/sub${item.subject}_s${item.strength}_c.json
+    deps:
+      - results/muscles/sub${item.subject}.nc
+      - data/synthetic_cycles/sub${item.subject}_angles.csv
+      - lib/trunkdyn/model
+      - lib/trunkdyn/optimize
+      - lib/trunkdyn/stages/spine_stability.py
+      - lib/trunkdyn/stages/muscle_forces.py
+      - data/published/table_6_1.csv
+    params:
+      - params.yaml:
+          - model
+          - muscle_forces
+    outs:
+      - results/spine_stability/sub${item.subject}_s${item.strength}_c.nc
+      - results/spine_stability/sub${item.subject}_s${item.strength}_c.json

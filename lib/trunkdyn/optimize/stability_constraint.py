@@ -16,7 +16,11 @@ translations only through the geometry (millimetres against 2–20 cm moment arm
 :func:`solve_constrained` freezes H₀, G_k and T at the current iterate (parameters of the
 NLP: the constraint is then linear in the tensions), solves, and re-freezes at the new
 iterate until the translations change by less than :data:`POSTURE_TOL_M` or the exact
-index (recomputed with NumPy) is within :data:`INDEX_TOL_N_M_RAD` of the margin. For any T,
+index (recomputed with NumPy) is within :data:`INDEX_TOL_N_M_RAD` of the margin. Where
+the exact index still falls short, the next frozen problem asks for the margin plus that
+shortfall (the frozen index settles a few hundredths of a N·m/rad above the exact one
+while the posture alternates by micrometres), so the exact index ends at or above the
+margin, by at most that correction (``margin_raised_by`` of the solution). For any T,
 Eᵀ H E ⪰ S (the Schur complement is the minimum over T), with equality at
 T = −H_tt⁻¹ H_tθ; at the fixed point the constraint is therefore exactly λ_min(S) ≥ m,
 with the geometry and tensions of the solution itself, which the stage checks by
@@ -28,6 +32,17 @@ functions of the variables) solved, but its Jacobian took 0.068 s a step to eval
 against the model's own 0.0017 s (third derivatives of 105 muscle paths), 40 s for four
 steps; the frozen 18 × 18 form took as long in Ipopt's linear algebra (0.23 s an
 iteration for four steps).
+
+Full cycles (60 steps, margin 0, started from the ``muscle_forces`` optimum; one core of a
+shared machine): subjects 1, 3, 4 and 5 solve after 3, 3, 6 and 4 re-freezes (75, 103,
+248 and 272 s of Ipopt against 11–35 s unconstrained), the margin raised by 0.20, 0.13,
+2.7 and 5.5 N·m/rad on the way, their exact smallest index ending at 0.05, 0.006, 0.09
+and 0.58 N·m/rad. Since the exact index is ≥ the margin at every step, each is a feasible
+point of the exactly constrained problem: its cost bounds that problem's optimum from
+above (the unconstrained optimum bounds it from below). Subject 2 does not converge: its
+shortfall after re-freezes 1–5 was 0.33, 0.03, 0.34, 0.48, 0.51 N·m/rad (the raised margin
+moves the tensions, and with them T, further each time). An exact T (the 72 equations
+H_tt T = −H_tθ per step, with T as variables) would remove the cause; not built.
 
 The feasible set is a subset of the unconstrained one, so the constrained optimum cannot
 cost less (a test checks it). Ipopt starts from the unconstrained optimum, with L the
@@ -254,9 +269,9 @@ def solve_constrained(problem, kin, margin: float, *, x0=None, options: dict | N
     lbx, ubx, lbg, ubg = (np.tile(v, (n, 1)) for v in (aug.lbx, aug.ubx, aug.lbg, aug.ubg))
     nb, ng = aug.n_base_x, aug.n_base_g
     lbx[0, :nb], ubx[0, :nb], lbg[0, :ng], ubg[0, :ng] = sc._first_step_bounds(problem)
-    lbg[:, ng:] = ubg[:, ng:] = _margin_rows(margin)
-    iters, chol, res = 0, None, None
+    iters, chol, res, target = 0, None, None, float(margin)
     for outer in range(1, MAX_OUTER + 1):
+        lbg[:, ng:] = ubg[:, ng:] = _margin_rows(target)
         pf = _frozen_params(problem, aug, x, params)
         if res is None:
             chol = _cholesky_start(aug, x, pf, margin)
@@ -273,6 +288,13 @@ def solve_constrained(problem, kin, margin: float, *, x0=None, options: dict | N
         shortfall = margin - exact_index(problem, x, params).min()
         if moved < POSTURE_TOL_M or shortfall < INDEX_TOL_N_M_RAD:
             break
+        # The frozen index exceeds the exact one where the tensions moved since the
+        # freeze (E's translation block T is the response at the frozen tensions, and for
+        # any T, EᵀHE ⪰ S): ask the next frozen problem for that much more, at every step
+        # (subject 1, 60 steps: without this the shortfall settled at 0.04 N*m/rad, the
+        # posture alternating by 31 um, over 8 re-freezes; raised at the short steps only,
+        # subject 2's second solve fell short at 24 steps instead of 1).
+        target += shortfall + INDEX_TOL_N_M_RAD
     else:
         raise SolverError(
             f"stability-constrained cycle, subject {problem.setup.subject.id}: the posture "
@@ -282,6 +304,7 @@ def solve_constrained(problem, kin, margin: float, *, x0=None, options: dict | N
     sol = sc.CycleSolution("simultaneous+stability", x, [res.status] * n, np.full(n, iters),
                            np.full(n, elapsed / n), res.objective, look_ahead=np.full(n, n))
     sol.refreezes = outer
+    sol.margin_raised_by = target - margin
     return sol
 
 
