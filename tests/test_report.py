@@ -518,3 +518,20 @@ def test_notebook_07_on_the_pipeline_results(tmp_path):
     t = report.table_3_2_comparison()
     assert f"{int(t['matches printed precision'].sum())} of {int(t['reproduced'].notna().sum())}" in text
     assert "SYNTHETIC" in html
+
+
+def test_no_stage_of_the_study_depends_on_an_experiment():
+    """The experiments (``pipelines/experiments/dvc.yaml``) are outside the study's
+    ``dvc repro``: no dependency of a root stage is, or contains, an experiment's output
+    (a dependency on a directory pulls in every stage writing below it)."""
+    def prefix(path):
+        return path.split("$", 1)[0]
+
+    outs = [prefix(o) for st in yaml.safe_load(EXPERIMENTS_YAML.read_text())["stages"].values()
+            for o in st.get("outs", [])]
+    assert outs
+    for name, st in yaml.safe_load(DVC_YAML.read_text())["stages"].items():
+        for d in (st.get("do", st).get("deps", [])):
+            d = prefix(d).rstrip("/")
+            clash = [o for o in outs if o == d or o.startswith(d + "/")]
+            assert not clash, (name, d, clash)

@@ -47,7 +47,8 @@ stages:
   spine_stability_constrained:
     # Stability-constrained recruitment (tracker issue 14, section 2): each subject's cycle
     # with the stability index >= model.stability_margin at every step, fresh and fatigued
-    # extensors, started from the muscle_forces stage's optimum. Notebook 06b shows them
+    # extensors, started from the muscle_forces stage's optimum; in a directory of their
+    # own, which no stage of the study depends on. Notebook 06b shows them
     # beside the unconstrained cycles when present (`dvc repro -f notebook_06b`). Measured
     # at strength 1: subjects 1, 3, 4, 5 solve in 2-5 min each; subject 2's re-freezes do
     # not converge (trunkdyn.optimize.stability_constraint), so its stage fails with that
@@ -61,8 +62,8 @@ stages:
       trunkdyn spine-stability --subject ${item.subject} --strength ${item.strength}
       --constrained --angles data/synthetic_cycles/sub${item.subject}_angles.csv
       --params params.yaml --solved results/muscles/sub${item.subject}.nc
-      --out results/spine_stability/sub${item.subject}_s${item.strength}_c.nc
-      --summary results/spine_stability/sub${item.subject}_s${item.strength}_c.json
+      --out results/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.nc
+      --summary results/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.json
     deps:
       - results/muscles/sub${item.subject}.nc
       - data/synthetic_cycles/sub${item.subject}_angles.csv
@@ -76,5 +77,5 @@ stages:
           - model
           - muscle_forces
     outs:
-      - results/spine_stability/sub${item.subject}_s${item.strength}_c.nc
-      - results/spine_stability/sub${item.subject}_s${item.strength}_c.json
+      - results/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.nc
+      - results/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.json

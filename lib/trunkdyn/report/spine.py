@@ -1,7 +1,10 @@
 """Tables and figures of the spine-stability chapter (issue 14; notebook 06b).
 
-Everything is read from the ``spine_stability`` stage's files
-(``results/spine_stability/sub<k>_s<strength>[_c].{nc,json}``, :func:`result_path`).
+Everything is read from the spine-stability stages' files
+(``sub<k>_s<strength>[_c].{nc,json}``, :func:`result_path`): ``results/spine_stability``
+of the study's stages, ``results/spine_stability_constrained`` of the constrained ones in
+``pipelines/experiments``. Each function's ``results_dir`` is one directory or a sequence
+of them, searched in order.
 """
 
 from __future__ import annotations
@@ -33,13 +36,27 @@ def read_summary(path) -> dict:
     return json.loads(p.read_text(encoding="utf-8"))
 
 
+def _dirs(results_dir) -> list:
+    return ([results_dir] if isinstance(results_dir, (str, Path)) else list(results_dir))
+
+
+def _find(results_dir, subject: int, strength: float, constrained: bool,
+          suffix: str = ".json"):
+    """The first existing :func:`result_path` among the directories, or None."""
+    for d in _dirs(results_dir):
+        p = result_path(d, subject, strength, constrained, suffix)
+        if p.exists():
+            return p
+    return None
+
+
 def _runs(results_dir, subjects, strengths, constrained):
     """(subject, strength, constrained, summary path) of every run on disk."""
     for s in subjects:
         for f in strengths:
             for c in constrained:
-                p = result_path(results_dir, s, f, c)
-                if p.exists():
+                p = _find(results_dir, s, f, c)
+                if p is not None:
                     yield s, f, c, p
 
 
@@ -71,8 +88,8 @@ def tension_shares(results_dir, subjects, strengths, constrained: bool = False) 
     rows = []
     for s in subjects:
         for f in strengths:
-            p = result_path(results_dir, s, f, constrained, ".nc")
-            if not p.exists():
+            p = _find(results_dir, s, f, constrained, ".nc")
+            if p is None:
                 continue
             ds = xr.load_dataset(p, engine="scipy")
             groups = np.asarray([str(g) for g in ds["muscle_group"].values])
