@@ -47,7 +47,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from trunkdyn.errors import SolverError
-    from trunkdyn.optimize import bridge, schemes as sc
+    from trunkdyn.optimize import bridge, schemes as sc, starts
     from trunkdyn.optimize.baseline import solve_step_penalty
     from trunkdyn.config import DEFAULTS
     from trunkdyn.stages.muscle_forces import kinematics, problem_for, setup_for
@@ -100,8 +100,8 @@ def main(argv=None) -> int:
     times, resid, lam = [], [], (None, None)
     ipopt_x = {}
     for t in range(1, args.steps):
-        p = sc._params(problem, th[t], thd[t], thdd[t], x_ref[t - 1])
-        start = sc.predicted_start(problem, x_ref[t - 1], th[t], thd[t])
+        p = starts.step_params(problem, th[t], thd[t], thdd[t], x_ref[t - 1])
+        start = starts.predicted_start(problem, x_ref[t - 1], th[t], thd[t])
         t0 = time.perf_counter()
         res = nlp.solve(start, p=p, write_back=False, lam_g0=lam[0], lam_x0=lam[1],
                         options=sc.WARM_OPTIONS if lam[0] is not None else None)
@@ -139,8 +139,8 @@ def main(argv=None) -> int:
 
     sq_times, sq_res, sq_cost = [], [], []
     for t in picks[:args.slsqp_steps]:
-        p = sc._params(problem, th[t], thd[t], thdd[t], x_ref[t - 1])
-        r = solve_step_penalty(problem, p, sc.predicted_start(problem, x_ref[t - 1], th[t],
+        p = starts.step_params(problem, th[t], thd[t], thdd[t], x_ref[t - 1])
+        r = solve_step_penalty(problem, p, starts.predicted_start(problem, x_ref[t - 1], th[t],
                                                                thd[t]))
         sq_times.append(r.seconds)
         sq_res.append(r.max_eom_residual)

@@ -162,7 +162,7 @@ def test_pyomo_and_numpy_equations_of_motion_agree_with_passive_tissues():
     """The CasADi/Pyomo residual of the equations of motion at a start point equals the
     NumPy recomputation (evaluate_solution), passive tissues on and flexed enough for the
     ligaments and passive muscle forces to be large."""
-    from trunkdyn.optimize import schemes as sc
+    from trunkdyn.optimize import schemes as sc, starts
     from trunkdyn.stages.muscle_forces import kinematics, problem_for, setup_for
 
     m = DEFAULTS.model.updated({"passive_tissues": True}, where="model")
@@ -171,10 +171,10 @@ def test_pyomo_and_numpy_equations_of_motion_agree_with_passive_tissues():
     problem = problem_for(setup, kin)
     t = int(np.argmax(kin["theta"].values[:, 0]))
     one = kin.isel(time=[t])
-    x = sc.initial_guess(problem, one)
+    x = starts.initial_guess(problem, one)
     th, thd, thdd = (np.asarray(kin[v].values[t], float)
                      for v in ("theta", "theta_dot", "theta_ddot"))
-    _, g = problem.nlp.evaluate(x[0], sc._params(problem, th, thd, thdd))
+    _, g = problem.nlp.evaluate(x[0], starts.step_params(problem, th, thd, thdd))
     sol = sc.CycleSolution("test", x, ["-"], np.zeros(1), np.zeros(1), 0.0)
     ev = sc.evaluate_solution(problem, sol, one)
     assert ev["ligament_tension"][0].max() > 100.0
@@ -256,7 +256,7 @@ def test_penalty_step_is_no_worse_than_the_exact_step():
     optimum's P = p + 10^6 Σ r² cannot exceed the exact optimum's power p by more than
     the solver's accuracy on this ill-conditioned objective (measured: 0.13 %; 1 %
     allowed), and its residual must then be small."""
-    from trunkdyn.optimize import schemes as sc
+    from trunkdyn.optimize import schemes as sc, starts
     from trunkdyn.optimize.baseline import PENALTY
     from trunkdyn.stages.muscle_forces import kinematics, problem_for, setup_for
     from trunkdyn.stages.penalty import _penalty_solver, penalty_config
@@ -264,11 +264,11 @@ def test_penalty_step_is_no_worse_than_the_exact_step():
     cfg = penalty_config(DEFAULTS, 4)
     kin = kinematics(2, 4)
     problem = problem_for(setup_for(2, cfg.model, kin), kin, cfg.muscle_forces)
-    lbx, ubx, lbg, ubg = sc._first_step_bounds(problem, "free")
+    lbx, ubx, lbg, ubg = sc.first_step_bounds(problem, "free")
     th, thd, thdd = (np.asarray(kin[v].values[0], float)
                      for v in ("theta", "theta_dot", "theta_ddot"))
-    p = sc._params(problem, th, thd, thdd)
-    x0 = sc.initial_guess(problem, kin.isel(time=[0]))[0]
+    p = starts.step_params(problem, th, thd, thdd)
+    x0 = starts.initial_guess(problem, kin.isel(time=[0]))[0]
     exact = problem.nlp.solve(x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, write_back=False)
     assert exact.success
     solver, keep = _penalty_solver(problem)

@@ -15,7 +15,7 @@ from trunkdyn.model.muscles import myotorso_muscles
 from trunkdyn.model.statics import rest_lengths
 from trunkdyn.optimize import bridge
 from trunkdyn.optimize import formulation as fm
-from trunkdyn.optimize import schemes as sc
+from trunkdyn.optimize import schemes as sc, starts
 from trunkdyn.synth.cycles import synthetic_cycle
 
 
@@ -116,7 +116,7 @@ def test_translated_eom_equal_the_numpy_equations(problem):
     model = eom.TrunkModel(s, setup.rest)
     for t in (0, 20, 41):
         th, thd, thdd = (kin[v].values[t] for v in ("theta", "theta_dot", "theta_ddot"))
-        x = sc.initial_guess(prob, kin.isel(time=[t]))[0]
+        x = starts.initial_guess(prob, kin.isel(time=[t]))[0]
         x[pos["alpha"]] = rng.uniform(0, 1, len(pos["alpha"]))
         for name, scale in (("y_mm", 1.5), ("vy_mm_s", 5), ("ay_mm_s2", 50),
                             ("vz_mm_s", 2), ("az_mm_s2", 20)):
@@ -125,9 +125,9 @@ def test_translated_eom_equal_the_numpy_equations(problem):
         q, qd, qdd = sc._states(prob, x[None, :], kin.isel(time=[t]))
         q, qd, qdd = q[0], qd[0], qdd[0]
         # consistent origins and origin velocities (the chain constraints)
-        o, od = sc.chain_origins(q, qd, s.height)
+        o, od = starts.chain_origins(q, qd, s.height)
         x[pos["origin"]], x[pos["origin_dot"]] = o.ravel(), od.ravel()
-        p = sc._params(prob, th, thd, thdd)
+        p = starts.step_params(prob, th, thd, thdd)
         gen = np.zeros(18)
         wrench = np.zeros((6, 3))          # net muscle force and moment about O_b per body
         alpha = x[pos["alpha"]]
@@ -223,10 +223,10 @@ def test_chain_derivatives_equal_automatic_ones(problem):
     prob, kin = problem
     n = 3
     cyc = sc._chain(prob, n, dict(sc.CYCLE_OPTIONS))
-    th, thd, thdd = sc._kinematics(kin)
-    P = np.array([sc._params(prob, th[t], thd[t], thdd[t]) for t in range(n)]).ravel()
+    th, thd, thdd = starts.kinematics_arrays(kin)
+    P = np.array([starts.step_params(prob, th[t], thd[t], thdd[t]) for t in range(n)]).ravel()
     rng = np.random.default_rng(7)
-    x0 = sc.initial_guess(prob, kin.isel(time=slice(0, n)))
+    x0 = starts.initial_guess(prob, kin.isel(time=slice(0, n)))
     X = (x0 * (1 + 0.05 * rng.standard_normal(x0.shape))).ravel()
     lam = rng.standard_normal(n * prob.nlp.function.size1_out(1))
     solver = cyc.solver
@@ -277,8 +277,8 @@ def test_slsqp_baseline_on_the_penalty(problem):
     part = kin.isel(time=slice(0, 2))
     ref = sc.solve_per_step(prob, part, look_ahead_steps=1)
     th, thd, thdd = (part[v].values for v in ("theta", "theta_dot", "theta_ddot"))
-    p = sc._params(prob, th[1], thd[1], thdd[1], ref.x[0])
-    r = solve_step_penalty(prob, p, sc.predicted_start(prob, ref.x[0], th[1], thd[1]))
+    p = starts.step_params(prob, th[1], thd[1], thdd[1], ref.x[0])
+    r = solve_step_penalty(prob, p, starts.predicted_start(prob, ref.x[0], th[1], thd[1]))
     assert r.max_eom_residual < 1e-3
     ipopt_power = prob.nlp.evaluate(ref.x[1], p)[0]
     assert r.power_W >= ipopt_power * (1 - 1e-6)

@@ -10,7 +10,7 @@ import pytest
 from trunkdyn.config import DEFAULTS, Strength
 from trunkdyn.errors import InputError, SolverError
 from trunkdyn.model.fatigue import strength_factors
-from trunkdyn.optimize import schemes as sc
+from trunkdyn.optimize import schemes as sc, starts
 from trunkdyn.optimize.stability_constraint import solve_constrained
 from trunkdyn.stages import spine_stability as ss
 from trunkdyn.stages.muscle_forces import kinematics, problem_for, setup_for
@@ -148,16 +148,16 @@ def test_stored_fresh_cycle_gives_the_solved_stability(cli, tmp_path):
 
 
 def test_start_from_a_solved_cycle_is_that_solution(cycle):
-    """:func:`~trunkdyn.optimize.schemes.start_from_dataset` rebuilds the decision vectors
+    """:func:`~trunkdyn.optimize.starts.start_from_dataset` rebuilds the decision vectors
     from the Dataset's activations and translations (origins from the chain, wrenches
     from the muscles): of the problem's own solution it gives back the solution, within
     the solver's constraint tolerance, and a Dataset of other size is refused."""
     setup, kin, prob = cycle
     part = kin.isel(time=slice(0, 5))
     _, sol, ds = _solve(setup, part, prob)
-    x0 = sc.start_from_dataset(prob, ds, part)
+    x0 = starts.start_from_dataset(prob, ds, part)
     scale = np.maximum(1.0, np.abs(sol.x))
     assert np.max(np.abs(x0 - sol.x) / scale) < 1e-5
-    assert not np.allclose(x0, sc.initial_guess(prob, part))
+    assert not np.allclose(x0, starts.initial_guess(prob, part))
     with pytest.raises(InputError, match="a solved cycle of 5 steps"):
-        sc.start_from_dataset(prob, ds, kin.isel(time=slice(0, 6)))
+        starts.start_from_dataset(prob, ds, kin.isel(time=slice(0, 6)))

@@ -61,7 +61,7 @@ def elastic_problem(setup, bounds, dt: float, weight: float, max_activation: flo
     """The per-step model with slacks on its equations of motion, translated (StepProblem)."""
     import pyomo.environ as pyo
 
-    from trunkdyn.optimize import bridge, schemes as sc
+    from trunkdyn.optimize import bridge, schemes as sc, starts
     from trunkdyn.optimize import formulation as fo
 
     m = fo.build_step_model(setup, bounds=bounds, dt=dt)
@@ -135,7 +135,7 @@ def main() -> None:
     p.add_argument("--force-length", choices=("linear", "active_floor"), default="linear")
     args = p.parse_args()
 
-    from trunkdyn.optimize import schemes as sc
+    from trunkdyn.optimize import schemes as sc, starts
     from trunkdyn.stages import muscle_forces as mf
 
     model = _model(args)
@@ -144,12 +144,12 @@ def main() -> None:
     setup = mf.setup_for(args.subject, model, full)
     prob = elastic_problem(setup, _bounds(args), float(full.attrs["step_s"]), args.weight,
                            args.max_activation)
-    th, thd, thdd = sc._kinematics(kin)
+    th, thd, thdd = starts.kinematics_arrays(kin)
     n = th.shape[0]
-    params = np.array([sc._params(prob, th[t], thd[t], thdd[t]) for t in range(n)])
+    params = np.array([starts.step_params(prob, th[t], thd[t], thdd[t]) for t in range(n)])
     t0 = time.perf_counter()
     res = sc._chain(prob, n, {"ipopt.mu_strategy": "adaptive"}).solve(
-        sc.initial_guess(prob, kin), params, *sc._chain_bounds(prob, n, first=True))
+        starts.initial_guess(prob, kin), params, *sc._chain_bounds(prob, n, first=True))
     print(f"subject {args.subject}, {n} steps, bounds {args.bounds}{' x100' if args.wide else ''}, "
           f"rest posture {model.rest_posture[args.subject - 1]}, length term "
           f"{model.hill.force_length}, q {model.hill.stiffness_gain}, max activation "

@@ -168,7 +168,7 @@ def _load_stored(stored):
 
 def _solve_after(problem, kin, step: int, stored):
     """Step ``step`` alone, its previous state taken from the stored solution."""
-    from .optimize import schemes as sc
+    from .optimize import schemes as sc, starts
 
     pos = problem.pos
     nlp = problem.nlp
@@ -179,7 +179,7 @@ def _solve_after(problem, kin, step: int, stored):
     for name in STATE:
         p[pos[f"prev_{name}"]] = 1e3 * np.asarray(prev[_STORED[name]].values, float)
     one = kin.isel(time=[step])
-    x0 = sc.initial_guess(problem, one)[0]
+    x0 = starts.initial_guess(problem, one)[0]
     res = nlp.solve(x0, p=p, write_back=False)
     sol = sc.CycleSolution("per-step", res.x[None, :], [res.status],
                            np.array([res.iterations]), np.array([np.nan]), res.objective)
@@ -224,7 +224,7 @@ def resolve_step(subject: int = 1, step: int = 0, config: Config = DEFAULTS, *,
         Ipopt cannot solve is returned with ``solved=False``, its reason in ``status`` and
         NaN loads (so a slider can move on).
     """
-    from .optimize import schemes as sc
+    from .optimize import schemes as sc, starts
     from .stages.muscle_forces import kinematics, problem_for, setup_for
 
     config = _with_overrides(config, overrides)

@@ -28,6 +28,7 @@ from ..model.eom import TrunkModel
 from ..model.statics import disc_loads, s1_loads
 from . import bridge
 from ..config import DEFAULTS, RELAXED_BOUNDS
+from .starts import initial_guess, kinematics_arrays, predicted_start, step_params
 from .formulation import (APPENDIX_B_BOUNDS, COST, STATE, STEP_S, Bounds, CostParameters,
                           Setup, build_step_model)
 
@@ -119,22 +120,12 @@ class CycleSolution:
     look_ahead: np.ndarray | None = None  # steps each per-step solve looked ahead
 
 
-def _params(problem: StepProblem, theta, theta_dot, theta_ddot, prev=None) -> np.ndarray:
-    p = np.zeros(len(problem.nlp.params))
-    pos = problem.pos
-    p[pos["theta"]], p[pos["theta_dot"]], p[pos["theta_ddot"]] = theta, theta_dot, theta_ddot
-    if prev is not None:
-        for name in STATE:
-            p[pos[f"prev_{name}"]] = prev[pos[name]]
-    return p
-
-
 #: How the first step starts: "rest" (translational velocities and accelerations zero) or
 #: "free" (within their bounds, as every unknown of Appendix B's first step).
 FIRST_STEP = "rest"
 
 
-def _first_step_bounds(problem: StepProblem, first: str | None = None):
+def first_step_bounds(problem: StepProblem, first: str | None = None):
     """Bounds of the first step: no link to a previous step; translational rates at rest
     or free within their bounds (:data:`FIRST_STEP`)."""
     nlp, pos = problem.nlp, problem.pos
@@ -145,113 +136,6 @@ def _first_step_bounds(problem: StepProblem, first: str | None = None):
     lbg, ubg = nlp.lbg.copy(), nlp.ubg.copy()
     lbg[pos["newmark"]], ubg[pos["newmark"]] = -np.inf, np.inf
     return lbx, ubx, lbg, ubg
-
-
-def chain_origins(q, qd, heights) -> tuple[np.ndarray, np.ndarray]:
-    """Body origins (eq. 5.3) and their velocities, shape (6, 2) each; the velocities by a
-    central difference of the chain along q̇ (for starting points, not for results)."""
-    eps = 1e-7
-    o = np.array(geo.origins(q, heights))
-    od = (np.array(geo.origins(q + eps * qd, heights))
-          - np.array(geo.origins(q - eps * qd, heights))) / (2 * eps)
-    return o, od
-
-
-def _consistent_wrench(problem: StepProblem, x: np.ndarray, theta, theta_dot) -> None:
-    """Set the muscle-wrench variables of ``x`` (in place) to the wrench of its activations
-    and translations: the defining constraints read W − Σ_k α_k f_k w_k = 0."""
-    p = _params(problem, theta, theta_dot, np.zeros_like(np.asarray(theta, float)))
-    _, g = problem.nlp.evaluate(x, p)
-    x[problem.pos["muscle_wrench"]] -= g[problem.pos["wrench_def"]]
-
-
-def initial_guess(problem: StepProblem, kin) -> np.ndarray:
-    """A consistent starting point per step, shape (n_steps, nx): standing translations at
-    rest, low activation, body origins and their velocities from the chain (eq. 5.3) at
-    the step's rotations, and the muscle wrenches of that state."""
-    th, thd, _ = _kinematics(kin)
-    s = problem.setup.subject
-    lo, hi = problem.nlp.lbx, problem.nlp.ubx
-    p = problem.pos
-    out = np.tile(np.nan_to_num(problem.nlp.var_values()), (th.shape[0], 1))
-    z_mm = np.clip(s.disc_height * 1e3, lo[p["z_mm"]], hi[p["z_mm"]])
-    for t in range(th.shape[0]):
-        x = out[t]
-        x[p["alpha"]] = 0.02
-        for name in STATE:
-            x[p[name]] = 0.0
-        x[p["z_mm"]] = z_mm
-        q = np.zeros(geo.N_DOF)
-        q[2::3] = z_mm * 1e-3
-        q[0::3] = th[t]
-        qd = np.zeros(geo.N_DOF)
-        qd[0::3] = thd[t]
-        o, od = chain_origins(q, qd, s.height)
-        x[p["origin"]], x[p["origin_dot"]] = o.ravel(), od.ravel()
-        _consistent_wrench(problem, x, th[t], thd[t])
-    return out
-
-
-def start_from_dataset(problem: StepProblem, ds, kin) -> np.ndarray:
-    """A starting point per step, shape (n_steps, nx), from a solved cycle ``ds`` of the
-    same subject and kinematics (:func:`to_dataset`'s variables): its activations and
-    translations, the body origins and their velocities from the chain (eq. 5.3) at those
-    postures, and the muscle wrenches of ``problem``'s own muscles in that state (so a
-    weaker model, :mod:`trunkdyn.model.fatigue`, starts from the fresh cycle's postures
-    and activations, with its own, smaller forces)."""
-    th, thd, _ = _kinematics(kin)
-    if ds.sizes.get("time") != th.shape[0] or ds.sizes.get("muscle") != len(problem.pos["alpha"]):
-        raise InputError(f"a solved cycle of {ds.sizes.get('time')} steps and "
-                         f"{ds.sizes.get('muscle')} muscles cannot start a problem of "
-                         f"{th.shape[0]} steps and {len(problem.pos['alpha'])} muscles")
-    p = problem.pos
-    h = problem.setup.subject.height
-    out = initial_guess(problem, kin)
-    mm = {"y_mm": "y_m", "z_mm": "z_m", "vy_mm_s": "y_dot_m_s", "vz_mm_s": "z_dot_m_s",
-          "ay_mm_s2": "y_ddot_m_s2", "az_mm_s2": "z_ddot_m_s2"}
-    for t in range(th.shape[0]):
-        x = out[t]
-        x[p["alpha"]] = ds["activation"].values[t]
-        for name, var in mm.items():
-            x[p[name]] = 1e3 * ds[var].values[t]
-        q, qd = np.zeros(geo.N_DOF), np.zeros(geo.N_DOF)
-        q[0::3], qd[0::3] = th[t], thd[t]
-        q[1::3], q[2::3] = ds["y_m"].values[t], ds["z_m"].values[t]
-        qd[1::3], qd[2::3] = ds["y_dot_m_s"].values[t], ds["z_dot_m_s"].values[t]
-        o, od = chain_origins(q, qd, h)
-        x[p["origin"]], x[p["origin_dot"]] = o.ravel(), od.ravel()
-        x[:] = np.clip(x, problem.nlp.lbx, problem.nlp.ubx)
-        _consistent_wrench(problem, x, th[t], thd[t])
-    return out
-
-
-def predicted_start(problem: StepProblem, x_prev: np.ndarray, theta, theta_dot) -> np.ndarray:
-    """Appendix B's initial guess for a step: the previous solution, with the translations
-    advanced by Newmark's rule at constant acceleration (so the start satisfies the links)
-    and the body origins and muscle wrenches recomputed at the new rotations."""
-    p = problem.pos
-    dt = problem.dt
-    x = np.array(x_prev, float)
-    for c in ("y", "z"):
-        pos, vel, acc = p[f"{c}_mm"], p[f"v{c}_mm_s"], p[f"a{c}_mm_s2"]
-        x[pos] = x_prev[pos] + dt * x_prev[vel] + dt ** 2 / 2 * x_prev[acc]
-        x[vel] = x_prev[vel] + dt * x_prev[acc]
-    h = problem.setup.subject.height
-    q = np.zeros(geo.N_DOF)
-    qd = np.zeros(geo.N_DOF)
-    q[0::3], qd[0::3] = theta, theta_dot
-    q[1::3], q[2::3] = 1e-3 * x[p["y_mm"]], 1e-3 * x[p["z_mm"]]
-    qd[1::3], qd[2::3] = 1e-3 * x[p["vy_mm_s"]], 1e-3 * x[p["vz_mm_s"]]
-    o, od = chain_origins(q, qd, h)
-    x[p["origin"]], x[p["origin_dot"]] = o.ravel(), od.ravel()
-    x = np.clip(x, problem.nlp.lbx, problem.nlp.ubx)
-    _consistent_wrench(problem, x, theta, theta_dot)
-    return x
-
-
-def _kinematics(kin):
-    return (np.asarray(kin["theta"].values, float), np.asarray(kin["theta_dot"].values, float),
-            np.asarray(kin["theta_ddot"].values, float))
 
 
 def _fail(problem, kin, step: int, res: bridge.SolveResult, scheme: str):
@@ -290,7 +174,7 @@ def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
     h = int(look_ahead_steps)
     if h < 1:
         raise InputError(f"the per-step look-ahead must be at least 1 step, got {look_ahead_steps}")
-    th = _kinematics(kin)[0]
+    th = kinematics_arrays(kin)[0]
     from ..parallel import progress_bar
 
     with progress_bar(th.shape[0], progress, f"subject {problem.setup.subject.id}") as bar:
@@ -301,17 +185,17 @@ def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
 
 
 def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool, bar) -> CycleSolution:
-    th, thd, thdd = _kinematics(kin)
+    th, thd, thdd = kinematics_arrays(kin)
     n = th.shape[0]
     nlp = problem.nlp
     xs, status, iters, times = [], [], [], []
-    first = _first_step_bounds(problem)
+    first = first_step_bounds(problem)
     x0 = initial_guess(problem, kin.isel(time=[0]))[0]
     lam_g = lam_x = None
     total = 0.0
     for t in range(n):
         prev = xs[-1] if xs else None
-        p = _params(problem, th[t], thd[t], thdd[t], prev)
+        p = step_params(problem, th[t], thd[t], thdd[t], prev)
         kw = {}
         if t == 0:
             kw = dict(zip(("lbx", "ubx", "lbg", "ubg"), first))
@@ -346,7 +230,7 @@ def _chain_bounds(problem: StepProblem, n_steps: int, first: bool):
     nlp = problem.nlp
     b = [np.tile(v, (n_steps, 1)) for v in (nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg)]
     if first:
-        for arr, row in zip(b, _first_step_bounds(problem)):
+        for arr, row in zip(b, first_step_bounds(problem)):
             arr[0] = row
     return b
 
@@ -360,10 +244,10 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
     steps are fixed. A step whose window cannot be solved is retried with the look-ahead
     doubled, up to :data:`MAX_LOOK_AHEAD_STEPS` steps.
     """
-    th, thd, thdd = _kinematics(kin)
+    th, thd, thdd = kinematics_arrays(kin)
     n = th.shape[0]
     pos = problem.pos
-    params = np.array([_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
+    params = np.array([step_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
     cur = initial_guess(problem, kin)     # best guess per step: kept, planned or initial
     planned = 0                           # steps [0, planned) of cur come from solves
     xs, status, iters, times, used = [], [], [], [], []
@@ -419,9 +303,9 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
 def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
                        options: dict | None = None) -> CycleSolution:
     """The whole cycle as one NLP (see :class:`~.bridge.CycleNLP`)."""
-    th, thd, thdd = _kinematics(kin)
+    th, thd, thdd = kinematics_arrays(kin)
     n = th.shape[0]
-    params = np.array([_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
+    params = np.array([step_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
     start = time.perf_counter()
     cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})})
     if x0 is None:
@@ -442,7 +326,7 @@ def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
 
 def _states(problem: StepProblem, x: np.ndarray, kin):
     """q, q̇, q̈ (SI) of every step from the decision vectors."""
-    th, thd, thdd = _kinematics(kin)
+    th, thd, thdd = kinematics_arrays(kin)
     n = x.shape[0]
     q, qd, qdd = (np.zeros((n, geo.N_DOF)) for _ in range(3))
     p = problem.pos

@@ -178,7 +178,7 @@ def _margin_rows(margin: float) -> np.ndarray:
 
 def _cycle(problem, aug, n: int, options):
     """The compiled chain of ``n`` augmented steps (cached per length and options)."""
-    from . import schemes as sc
+    from . import schemes as sc, starts
 
     opts = {**sc.CYCLE_OPTIONS, **(options or {})}
     cache = problem.__dict__.setdefault("_stability_chains", {})
@@ -200,7 +200,7 @@ def _postures(problem, x, params) -> np.ndarray:
 
 def _linked(problem, params, x):
     out = params.copy()
-    from . import schemes as sc
+    from . import schemes as sc, starts
 
     for name in sc.STATE:
         out[1:, problem.pos[f"prev_{name}"]] = x[:-1, problem.pos[name]]
@@ -255,11 +255,11 @@ def solve_constrained(problem, kin, margin: float, *, x0=None, options: dict | N
     :class:`~trunkdyn.errors.SolverError` naming the subject and the step whose margin
     is furthest from reached.
     """
-    from . import schemes as sc
+    from . import schemes as sc, starts
 
-    th, thd, thdd = sc._kinematics(kin)
+    th, thd, thdd = starts.kinematics_arrays(kin)
     n = th.shape[0]
-    params = np.array([sc._params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
+    params = np.array([starts.step_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
     if x0 is None:
         x0 = sc.solve_simultaneous(problem, kin).x
     x = np.asarray(x0, float)
@@ -268,7 +268,7 @@ def solve_constrained(problem, kin, margin: float, *, x0=None, options: dict | N
     cycle = _cycle(problem, aug, n, options)
     lbx, ubx, lbg, ubg = (np.tile(v, (n, 1)) for v in (aug.lbx, aug.ubx, aug.lbg, aug.ubg))
     nb, ng = aug.n_base_x, aug.n_base_g
-    lbx[0, :nb], ubx[0, :nb], lbg[0, :ng], ubg[0, :ng] = sc._first_step_bounds(problem)
+    lbx[0, :nb], ubx[0, :nb], lbg[0, :ng], ubg[0, :ng] = sc.first_step_bounds(problem)
     iters, chol, res, target = 0, None, None, float(margin)
     for outer in range(1, MAX_OUTER + 1):
         lbg[:, ng:] = ubg[:, ng:] = _margin_rows(target)

@@ -12,7 +12,7 @@ translated per-step problem (:func:`trunkdyn.stages.muscle_forces.problem_for`) 
 - no Newmark link between steps (the translations, velocities and accelerations of a
   step free within Appendix B's bounds, ``muscle_forces.bounds``), the previous step's
   solution advanced by Newmark's rule as its start
-  (:func:`trunkdyn.optimize.schemes.predicted_start`);
+  (:func:`trunkdyn.optimize.starts.predicted_start`);
 - the disc rest lengths at the upright posture for every subject (Appendix C);
 - Ipopt in place of ``fmincon`` (SLSQP, :func:`~trunkdyn.optimize.baseline.
   solve_step_penalty`, takes ≈ 7 s a step here: benchmarks/README.md).
@@ -71,22 +71,22 @@ def penalty_cycle(subject: int, config: Config = DEFAULTS):
     """Solve one subject's cycle by Appendix B's penalty formulation (module docstring);
     returns (Dataset, statuses per step, seconds). ``config`` is used as given (see
     :func:`penalty_config`)."""
-    from ..optimize import schemes as sc
+    from ..optimize import schemes as sc, starts
     from .muscle_forces import kinematics, problem_for, setup_for
 
     mf = config.muscle_forces
     kin = kinematics(subject, mf.n_steps)
     problem = problem_for(setup_for(subject, config.model, kin), kin, mf)
     solver, keep = _penalty_solver(problem)
-    lbx, ubx, lbg, ubg = sc._first_step_bounds(problem, "free")
-    th, thd, thdd = sc._kinematics(kin)
+    lbx, ubx, lbg, ubg = sc.first_step_bounds(problem, "free")
+    th, thd, thdd = starts.kinematics_arrays(kin)
     xs, status, iters, secs = [], [], [], []
-    x0 = sc.initial_guess(problem, kin.isel(time=[0]))[0]
+    x0 = starts.initial_guess(problem, kin.isel(time=[0]))[0]
     total = 0.0
     for t in range(th.shape[0]):
         if xs:
-            x0 = sc.predicted_start(problem, xs[-1], th[t], thd[t])
-        p = sc._params(problem, th[t], thd[t], thdd[t])
+            x0 = starts.predicted_start(problem, xs[-1], th[t], thd[t])
+        p = starts.step_params(problem, th[t], thd[t], thdd[t])
         start = time.perf_counter()
         sol = solver(x0=np.clip(x0, lbx, ubx), p=p, lbx=lbx, ubx=ubx, lbg=lbg[keep],
                      ubg=ubg[keep])
@@ -100,7 +100,7 @@ def penalty_cycle(subject: int, config: Config = DEFAULTS):
                                 np.array(secs), total, look_ahead=np.ones(len(xs), int))
     ds = sc.to_dataset(problem, solution, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
     ds.attrs["power_first_step_W"] = float(problem.nlp.function(
-        xs[0], sc._params(problem, th[0], thd[0], thdd[0]))[0])
+        xs[0], starts.step_params(problem, th[0], thd[0], thdd[0]))[0])
     return ds, status, float(np.sum(secs))
 
 

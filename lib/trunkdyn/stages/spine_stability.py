@@ -90,14 +90,14 @@ CONTINUATION_OPTIONS = {"ipopt.max_iter": CONTINUATION_MAX_ITER,
 
 def _solve(subject, config: Config, setup, kin, margin=None, x0=None, options=None,
            start=None):
-    from ..optimize import schemes as sc
+    from ..optimize import schemes as sc, starts
     from .muscle_forces import problem_for
 
     mf = config.muscle_forces
     t0 = time.perf_counter()
     problem = problem_for(setup, kin, mf)
     if start is not None:
-        x0 = sc.start_from_dataset(problem, start, kin)
+        x0 = starts.start_from_dataset(problem, start, kin)
     build = time.perf_counter() - t0
     t0 = time.perf_counter()
     if margin is None:
@@ -137,14 +137,14 @@ def spine_stability(subject: int, config: Config = DEFAULTS, *, constrained: boo
     ``solved``: the ``muscle_forces`` stage's netCDF of the subject (the fresh,
     unconstrained optimum). At strength 1 without ``constrained`` it is analysed instead of
     solving the same cycle again; otherwise Ipopt starts from it
-    (:func:`trunkdyn.optimize.schemes.start_from_dataset`): the weaker muscles' cycle is a
+    (:func:`trunkdyn.optimize.starts.start_from_dataset`): the weaker muscles' cycle is a
     continuation of the fresh one.
 
     Returns (Dataset, summary dict). A cycle Ipopt cannot solve raises
     :class:`~trunkdyn.errors.SolverError` (for the constrained cycle: naming the step whose
     margin is furthest from reached).
     """
-    from ..optimize import schemes as sc
+    from ..optimize import schemes as sc, starts
     from .muscle_forces import kinematics, setup_for
 
     mf = config.muscle_forces
