@@ -91,6 +91,26 @@ def test_posthoc_tukey_reproduces_text(appendix_c):
         assert matches_printed(hit.p.iloc[0], row.p), (row.cell_a, row.cell_b, hit.p.iloc[0])
 
 
+
+def test_tukey_with_a_zero_error_term_is_undefined_not_infinite():
+    """A measure that is additive in subject and cell (zero interaction residual, as an
+    integer dimension equal in every trial gives): q and p are NaN, with no division
+    warning; a measure with noise gets finite q."""
+    import warnings
+
+    rows = [{"subject": s, "fatigue": f, "task": t, "pelvis": pv,
+             "lambda_max": s + 2.0 * (t == "asymmetric")}
+            for s in range(1, 4) for f in ("before", "after") for t in ("symmetric", "asymmetric")
+            for pv in ("constrained", "free")]
+    df = pd.DataFrame(rows)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        tk = tukey_interaction(df, "lambda_max", ("task", "pelvis"))
+    assert tk.q.isna().all() and tk.p.isna().all()
+    df["lambda_max"] += np.random.default_rng(0).normal(0, 0.1, len(df))
+    tk = tukey_interaction(df, "lambda_max", ("task", "pelvis"))
+    assert np.isfinite(tk.q).all() and tk.p.between(0, 1).all()
+
 def test_anova_against_closed_form_for_one_factor():
     """A 2-level within factor: F equals the squared paired t statistic."""
     rng = np.random.default_rng(0)

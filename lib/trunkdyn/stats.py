@@ -116,7 +116,9 @@ def tukey_interaction(df: pd.DataFrame, dv: str, factors=("task", "pelvis")) -> 
 
     Cells are subject means over the other factors and replicates; the error term is the
     mean square of the subject × A × B interaction (df = n − 1 for two 2-level factors),
-    and the studentized range has as many groups as cells.
+    and the studentized range has as many groups as cells. Where that error term is zero
+    (a measure that does not vary within subjects, such as an embedding dimension equal in
+    every trial of a small cohort), the test is undefined and ``q`` and ``p`` are NaN.
 
     Returns
     -------
@@ -146,12 +148,13 @@ def tukey_interaction(df: pd.DataFrame, dv: str, factors=("task", "pelvis")) -> 
     inter = (x - xa[:, ia] - xb[:, ib] + gm_s) - (cell_eff - a_eff - b_eff + x.mean())
     df_err = (n - 1) * (la - 1) * (lb - 1)
     mse = float((inter**2).sum() / df_err)
-    se = np.sqrt(mse / n)
+    # Zero up to rounding (relative to the data's own square): the test is undefined.
+    se = np.sqrt(mse / n) if mse > 1e-20 * float(np.mean(x ** 2)) else 0.0
     rows = []
     labels = [":".join(map(str, c)) for c in m.columns]
     for i, j in itertools.combinations(range(k), 2):
         diff = x[:, i].mean() - x[:, j].mean()
-        q = abs(diff) / se
+        q = abs(diff) / se if se > 0 else np.nan
         rows.append({"cell_a": labels[i], "cell_b": labels[j], "diff": float(diff),
                      "q": float(q), "p": float(_st.studentized_range.sf(q, k, df_err))})
     return pd.DataFrame(rows)
