@@ -18,7 +18,8 @@ For one model subject (SYNTHETIC kinematics):
 Usage::
 
     python benchmarks/bench_muscles.py [--subject 1] [--steps 60] [--slsqp-steps 3]
-        [--nl-steps 5] [--cycle-subjects 1,2,3,4,5] [--json out.json]
+        [--nl-steps 5] [--cycle-subjects 1,2,3,4,5] [--set SECTION.KEY=VALUE ...]
+        [--json out.json]
 
 Not a test: it prints ratios measured on this machine.
 """
@@ -34,6 +35,23 @@ import time
 import numpy as np
 
 
+def _overrides(items: list[str]) -> dict:
+    """Nested params from ``SECTION.KEY=VALUE`` strings (values parsed as YAML)."""
+    import yaml
+
+    out: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set needs SECTION.KEY=VALUE, got {item!r}")
+        *path, last = key.split(".")
+        node = out
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = yaml.safe_load(value)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--subject", type=int, default=1)
@@ -43,6 +61,10 @@ def main(argv=None) -> int:
     ap.add_argument("--cycle-subjects", default="1,2,3,4,5",
                     help="comma-separated subjects whose simultaneous cycle is timed "
                          "(empty: none)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override a params.yaml value (YAML syntax), e.g. "
+                         "model.hill.force_length=linear; repeatable (a peer run of another "
+                         "model variant)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args(argv)
 
@@ -52,19 +74,37 @@ def main(argv=None) -> int:
     from trunkdyn.config import DEFAULTS
     from trunkdyn.stages.muscle_forces import kinematics, problem_for, setup_for
 
-    config = DEFAULTS.updated({"muscle_forces": {"n_steps": args.steps}})
+    from trunkdyn.errors import InputError
+
+    try:
+        config = DEFAULTS.updated(_overrides(args.set)).updated(
+            {"muscle_forces": {"n_steps": args.steps}})
+    except InputError as exc:
+        print(f"bench_muscles: {exc}", file=sys.stderr)
+        return 2
     kin = kinematics(args.subject, config.muscle_forces.n_steps)
     setup = setup_for(args.subject, config.model, kin)
-    out: dict = {"subject": args.subject, "steps": args.steps, "muscles": setup.n_muscles}
+    out: dict = {"subject": args.subject, "steps": args.steps, "muscles": setup.n_muscles,
+                 "overrides": args.set}
 
     t0 = time.perf_counter()
     problem = problem_for(setup, kin, config.muscle_forces)
     out["build_s"] = time.perf_counter() - t0
     print(f"subject {args.subject}: {setup.n_muscles} muscle pairs, {args.steps} steps; "
           f"Pyomo model + CasADi translation {out['build_s']:.1f} s")
+    # Size of the per-step derivative graphs (what each iteration evaluates, per step).
+    out["hessian_instructions"] = int(problem.nlp.hessian_function().n_instructions())
+    out["jacobian_instructions"] = int(problem.nlp.jacobian_function().n_instructions())
+    print(f"per-step graphs: Hessian of the Lagrangian {out['hessian_instructions']:,} SX "
+          f"instructions, constraint Jacobian {out['jacobian_instructions']:,}")
 
     t0 = time.perf_counter()
-    joint = sc.solve_simultaneous(problem, kin)
+    try:
+        joint = sc.solve_simultaneous(problem, kin)
+    except SolverError as exc:
+        # Everything after this is measured along the simultaneous solution.
+        print(f"simultaneous: not solved ({exc}); nothing else to measure", file=sys.stderr)
+        return 1
     out["simultaneous_s"] = time.perf_counter() - t0
     ds = sc.to_dataset(problem, joint, kin, synthetic=True)
     out["simultaneous_iterations"] = int(joint.iterations[0])
