@@ -179,6 +179,30 @@ def test_missing_notebook(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_cells_without_an_id_get_the_same_id_every_run(tmp_path):
+    """A version-4.5 notebook whose cells lack ids (nbformat would fill in random ones,
+    so every executed copy differed): each read gives them ``cell-<index>``, and ids
+    already there are kept."""
+    from trunkdyn.notebook import _read_notebook
+
+    src = tmp_path / "noid.ipynb"
+    cells = [{"cell_type": "markdown", "metadata": {}, "source": "# t"},
+             {"cell_type": "markdown", "id": "kept", "metadata": {}, "source": "b"},
+             {"cell_type": "code", "metadata": {}, "source": "x = 1", "outputs": [],
+              "execution_count": None}]
+    src.write_text(json.dumps({"cells": cells, "metadata": {}, "nbformat": 4,
+                               "nbformat_minor": 5}))
+    ids = [[c["id"] for c in _read_notebook(src).cells] for _ in range(2)]
+    assert ids[0] == ids[1] == ["cell-0", "kept", "cell-2"]
+
+
+def test_every_chapter_notebook_cell_has_an_id():
+    """The chapter notebooks carry their own cell ids (as JupyterLab writes them)."""
+    for path in sorted(Path(__file__).resolve().parents[1].glob("notebooks/*.ipynb")):
+        nb = json.loads(path.read_text())
+        assert all(c.get("id") for c in nb["cells"]), path.name
+
+
 def test_unknown_parameter_is_an_error(tmp_path):
     src = _write(tmp_path / "p.ipynb", [new_code_cell("print(a)")], parameters="a = 1")
     with pytest.raises(InputError, match="unknown parameter.*b"):

@@ -238,28 +238,33 @@ def show_figure(fig, caption: str | None = None, *, dpi: int | None = None,
 # --------------------------------------------------------------------------- notebooks
 
 def _read_notebook(src: Path):
+    import json
+
     import nbformat
 
     try:
-        nb = nbformat.read(src, as_version=4)
+        raw = json.loads(Path(src).read_text(encoding="utf-8"))
+        # Cell ids first: nbformat's reader (and papermill) would give a cell without one
+        # a random id, so the executed notebook would differ from run to run.
+        if isinstance(raw, dict) and isinstance(raw.get("cells"), list):
+            if (raw.get("nbformat", 4), raw.get("nbformat_minor", 0)) < (4, 5):
+                raw["nbformat_minor"] = 5
+            seen = set()
+            for i, cell in enumerate(raw["cells"]):
+                cid = cell.get("id") if isinstance(cell, dict) else None
+                if isinstance(cell, dict) and (not cid or cid in seen):
+                    cid = f"cell-{i}"
+                    while cid in seen:
+                        cid += "-"
+                    cell["id"] = cid
+                seen.add(cid)
+        nb = nbformat.reads(json.dumps(raw), as_version=4)
     except FileNotFoundError:
         raise InputError("no such notebook", source=str(src)) from None
     except IsADirectoryError:
         raise InputError("is a directory, not a notebook", source=str(src)) from None
-    except Exception as exc:  # nbformat raises several types for malformed JSON
+    except Exception as exc:  # json and nbformat raise several types for malformed files
         raise InputError(f"is not a readable Jupyter notebook ({exc})", source=str(src)) from None
-    # Cell ids: nbformat (and papermill) would give cells without one a random id.
-    if (nb.nbformat, nb.get("nbformat_minor", 0)) < (4, 5):
-        nb.nbformat_minor = 5
-    seen = set()
-    for i, cell in enumerate(nb.cells):
-        cid = cell.get("id")
-        if not cid or cid in seen:
-            cid = f"cell-{i}"
-            while cid in seen:
-                cid += "-"
-            cell["id"] = cid
-        seen.add(cid)
     return nb
 
 
