@@ -38,7 +38,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Stage name → kind, for the per-kind sums.
 KINDS = (("trials@", "trials"), ("notebook_", "notebooks"), ("rest_lengths@", "model"),
-         ("muscle_forces@", "model"), ("sensitivity", "sensitivity"))
+         ("muscle_forces@", "model"), ("sensitivity", "sensitivity"),
+         ("spine_stability_fresh@", "spine stability, fresh cycles analysed"),
+         ("spine_stability@", "spine stability, weaker cycles solved"))
 
 
 def _load() -> float:
@@ -87,6 +89,7 @@ def full_repro(repo: Path) -> dict:
         kinds[kind] = kinds.get(kind, 0.0) + s
     return {"returncode": proc.returncode, "total_s": total, "stages": len(stages),
             "by_kind_s": kinds, "slowest": sorted(stages.items(), key=lambda x: -x[1])[:10],
+            "stage_s": stages,
             "load_before": load, "load_after": _load()}
 
 
