@@ -61,7 +61,7 @@ def elastic_problem(setup, bounds, dt: float, weight: float, max_activation: flo
     """The per-step model with slacks on its equations of motion, translated (StepProblem)."""
     import pyomo.environ as pyo
 
-    from trunkdyn.optimize import bridge, schemes as sc, starts
+    from trunkdyn.optimize import bridge, schemes as sc
     from trunkdyn.optimize import formulation as fo
 
     m = fo.build_step_model(setup, bounds=bounds, dt=dt)

@@ -224,7 +224,7 @@ def resolve_step(subject: int = 1, step: int = 0, config: Config = DEFAULTS, *,
         Ipopt cannot solve is returned with ``solved=False``, its reason in ``status`` and
         NaN loads (so a slider can move on).
     """
-    from .optimize import schemes as sc, starts
+    from .optimize import schemes as sc
     from .stages.muscle_forces import kinematics, problem_for, setup_for
 
     config = _with_overrides(config, overrides)

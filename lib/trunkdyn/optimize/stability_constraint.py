@@ -178,7 +178,7 @@ def _margin_rows(margin: float) -> np.ndarray:
 
 def _cycle(problem, aug, n: int, options):
     """The compiled chain of ``n`` augmented steps (cached per length and options)."""
-    from . import schemes as sc, starts
+    from . import schemes as sc
 
     opts = {**sc.CYCLE_OPTIONS, **(options or {})}
     cache = problem.__dict__.setdefault("_stability_chains", {})
@@ -200,7 +200,7 @@ def _postures(problem, x, params) -> np.ndarray:
 
 def _linked(problem, params, x):
     out = params.copy()
-    from . import schemes as sc, starts
+    from . import schemes as sc
 
     for name in sc.STATE:
         out[1:, problem.pos[f"prev_{name}"]] = x[:-1, problem.pos[name]]

@@ -88,6 +88,13 @@ CONTINUATION_OPTIONS = {"ipopt.max_iter": CONTINUATION_MAX_ITER,
                         "ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2}
 
 
+#: Ipopt options of each frozen stability-constrained solve (trunkdyn choice): the weaker
+#: cycles' iteration limit. With the bridge's 500, the fatigued (0.6424) constrained cycles
+#: of subjects 4 and 5 stopped at the limit, 0.03 and 0.07 N*m/rad short of the margin
+#: at one step.
+CONSTRAINED_OPTIONS = {"ipopt.max_iter": CONTINUATION_MAX_ITER}
+
+
 def _solve(subject, config: Config, setup, kin, margin=None, x0=None, options=None,
            start=None):
     from ..optimize import schemes as sc, starts
@@ -108,7 +115,7 @@ def _solve(subject, config: Config, setup, kin, margin=None, x0=None, options=No
     else:
         from ..optimize.stability_constraint import solve_constrained
 
-        sol = solve_constrained(problem, kin, margin, x0=x0)
+        sol = solve_constrained(problem, kin, margin, x0=x0, options=CONSTRAINED_OPTIONS)
     return problem, sol, build, time.perf_counter() - t0
 
 
@@ -144,7 +151,7 @@ def spine_stability(subject: int, config: Config = DEFAULTS, *, constrained: boo
     :class:`~trunkdyn.errors.SolverError` (for the constrained cycle: naming the step whose
     margin is furthest from reached).
     """
-    from ..optimize import schemes as sc, starts
+    from ..optimize import schemes as sc
     from .muscle_forces import kinematics, setup_for
 
     mf = config.muscle_forces
