@@ -52,8 +52,11 @@ stages:
     # beside the unconstrained cycles when present (`dvc repro -f notebook_06b`). Measured
     # at strength 1: subjects 1, 3, 4, 5 solve in 2-5 min each; subject 2's re-freezes do
     # not converge (trunkdyn.optimize.stability_constraint), so its stage fails with that
-    # message: `dvc repro -k pipelines/experiments/dvc.yaml` runs the others. The fatigued
-    # (0.6424) entries were not measured.
+    # message: `dvc repro -k pipelines/experiments/dvc.yaml` runs the others. Fatigued
+    # (0.6424), measured on a shared machine: subjects 1, 3, 4, 5 solve (3, 6, 13 and 31
+    # min; subject 5: 1790 s against 68 s unconstrained); subjects 4 and 5 needed more than
+    # Ipopt's 500 iterations in a frozen solve (stages.spine_stability.CONSTRAINED_OPTIONS:
+    # 3000); subject 2 was not run.
     wdir: ../..
     matrix:
       subject: ${model.subjects}
