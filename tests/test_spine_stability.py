@@ -201,6 +201,35 @@ def test_stored_fresh_cycle_gives_the_solved_stability(cli, tmp_path):
     assert tired["from fresh"]["max_eom_residual"] < 1e-6
 
 
+def test_stored_weaker_cycle_is_analysed_and_starts_the_constrained_one(cli, tmp_path):
+    """A spine-stability stage's weaker cycle given as ``--solved`` at its own strength is
+    that strength's unconstrained optimum: analysed, not solved again (the same summary, no
+    solve time), and the start of the constrained cycle, which keeps the margin and costs
+    no less. A stored cycle at another reduced strength, or a constrained one, is refused."""
+    weak, con = tmp_path / "w.nc", tmp_path / "c.nc"
+    base = ("spine-stability", "--subject", 1, "--steps", 6, "--json")
+    made = cli(*base, "--strength", "0.6424", "--out", weak)
+    assert made.returncode == 0, made.stderr
+    solved = json.loads(made.stdout)
+    again = cli(*base, "--strength", "0.6424", "--solved", weak)
+    assert again.returncode == 0, again.stderr
+    stored = json.loads(again.stdout)
+    assert "solve_time_s" not in stored and "solve_time_s" in solved
+    assert stored == {k: v for k, v in solved.items() if k not in ss.TIMING_KEYS}
+    res = cli(*base, "--strength", "0.6424", "--constrained", "--solved", weak, "--out", con)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["unconstrained_solve_time_s"] == 0.0 and out["constrained"]
+    assert out["objective_W"] >= solved["objective_W"] - 1e-6 * solved["objective_W"]
+    assert min(out["min_eigenvalue"]) >= -1e-3
+    for extra, message in ((["--strength", "0.7501", "--solved", weak],
+                            "holds a cycle at strength 0.6424 of ES+LTpL+ILpL+MF, neither"),
+                           (["--strength", "0.6424", "--solved", con],
+                            "holds a stability-constrained cycle")):
+        bad = cli(*base, *extra)
+        assert bad.returncode == 2 and message in bad.stderr, bad.stderr
+
+
 def test_start_from_a_solved_cycle_is_that_solution(cycle):
     """:func:`~trunkdyn.optimize.starts.start_from_dataset` rebuilds the decision vectors
     from the Dataset's activations and translations (origins from the chain, wrenches

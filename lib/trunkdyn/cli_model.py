@@ -148,9 +148,10 @@ def args_spine_stability(p):
     p.add_argument("--steps", type=int, default=None,
                    help=f"time steps per cycle (default {DEFAULTS.muscle_forces.n_steps})")
     p.add_argument("--solved", default=None, metavar="NETCDF",
-                   help="the muscle-forces stage's cycle of this subject (the fresh optimum): "
-                        "at strength 1 without --constrained analysed, not solved again; "
-                        "otherwise Ipopt starts from it")
+                   help="an unconstrained cycle of this subject: the muscle-forces stage's "
+                        "(fresh) or a spine-stability stage's at --strength. At its own "
+                        "strength it is analysed, not solved again (and the start of "
+                        "--constrained); otherwise Ipopt starts from it")
     p.add_argument("--out", default=None, help="write the netCDF here")
     p.add_argument("--summary", default=None, help="write the JSON summary here")
 

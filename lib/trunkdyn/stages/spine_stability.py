@@ -141,11 +141,14 @@ def spine_stability(subject: int, config: Config = DEFAULTS, *, constrained: boo
     """Solve a subject's cycle with ``model.strength`` (and, if ``constrained``, the
     stability constraint of ``model.stability_margin``) and analyse its stability.
 
-    ``solved``: the ``muscle_forces`` stage's netCDF of the subject (the fresh,
-    unconstrained optimum). At strength 1 without ``constrained`` it is analysed instead of
-    solving the same cycle again; otherwise Ipopt starts from it
-    (:func:`trunkdyn.optimize.starts.start_from_dataset`): the weaker muscles' cycle is a
-    continuation of the fresh one.
+    ``solved``: a netCDF of the subject's unconstrained optimum, either the fresh one (the
+    ``muscle_forces`` stage's) or one at the configured strength (a ``spine_stability``
+    stage's weaker cycle). At its own strength it is that strength's unconstrained
+    solution: analysed, not solved again, without ``constrained``, and the constrained
+    cycle's start with it. A fresh optimum at a reduced strength is where Ipopt starts the
+    weaker cycle (:func:`trunkdyn.optimize.starts.start_from_dataset`): the weaker
+    muscles' cycle is a continuation of the fresh one. A stored cycle at another strength
+    or of other groups, or a constrained one, is an :class:`~trunkdyn.errors.InputError`.
 
     Returns (Dataset, summary dict). A cycle Ipopt cannot solve raises
     :class:`~trunkdyn.errors.SolverError` (for the constrained cycle: naming the step whose
@@ -156,19 +159,19 @@ def spine_stability(subject: int, config: Config = DEFAULTS, *, constrained: boo
 
     mf = config.muscle_forces
     kin = kinematics(subject, mf.n_steps, angles)
-    fresh_ds = None if solved is None else _stored_cycle(solved, subject,
-                                                         int(kin.sizes["time"]))
+    stored = None if solved is None else _stored_cycle(solved, subject,
+                                                       int(kin.sizes["time"]))
     setup = strength_setup(setup_for(subject, config.model, kin), config.model.strength)
-    if fresh_ds is not None and config.model.strength.factor == 1.0:
+    if stored is not None and _stored_strength(stored, config.model.strength, solved):
         if not constrained:
-            return _with_stability(fresh_ds, setup, config, subject, False, None, {})
-        # the fresh optimum is the unconstrained solution: only the constraint is solved
+            return _with_stability(stored, setup, config, subject, False, None, {})
+        # the stored optimum is the unconstrained solution: only the constraint is solved
         problem, sol, build, solve_s = _solve(subject, config, setup, kin,
-                                              config.model.stability_margin, start=fresh_ds)
+                                              config.model.stability_margin, start=stored)
         timings = {"build_time_s": build, "solve_time_s": solve_s,
                    "unconstrained_solve_time_s": 0.0}
     else:
-        problem, sol, timings = _unconstrained(subject, config, setup, kin, fresh_ds)
+        problem, sol, timings = _unconstrained(subject, config, setup, kin, stored)
         if constrained:
             timings["unconstrained_solve_time_s"] = timings["solve_time_s"]
             problem, sol, build, solve_s = _solve(subject, config, setup, kin,
@@ -176,6 +179,25 @@ def spine_stability(subject: int, config: Config = DEFAULTS, *, constrained: boo
             timings.update(build_time_s=timings["build_time_s"] + build, solve_time_s=solve_s)
     ds = sc.to_dataset(problem, sol, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
     return _with_stability(ds, setup, config, subject, constrained, sol, timings)
+
+
+def _stored_strength(ds, strength, path) -> bool:
+    """Whether the stored unconstrained cycle ``ds`` is at ``strength`` (True) or fresh
+    (False); an InputError if it is constrained or at another reduced strength."""
+    from ..errors import InputError
+
+    if int(ds.attrs.get("constrained", 0)):
+        raise InputError("holds a stability-constrained cycle; --solved takes an "
+                         "unconstrained optimum", source=str(path))
+    factor = float(ds.attrs.get("strength_factor", 1.0))
+    if factor == 1.0:
+        return strength.factor == 1.0
+    groups = [g for g in str(ds.attrs.get("strength_groups", "")).split(",") if g]
+    if factor != strength.factor or groups != list(strength.groups):
+        raise InputError(f"holds a cycle at strength {factor:g} of {'+'.join(groups)}, "
+                         f"neither the fresh cycle nor strength {strength.factor:g} of "
+                         f"{'+'.join(strength.groups)}", source=str(path))
+    return True
 
 
 def _unconstrained(subject, config: Config, setup, kin, fresh_ds):
