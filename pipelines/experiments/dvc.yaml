@@ -45,39 +45,30 @@ stages:
       - results/model/penalty.csv
 
   spine_stability_constrained_fatigued:
-    # Stability-constrained recruitment (tracker issue 14, section 2) with fatigued
-    # extensors: each subject's weaker cycle, started from the muscle_forces stage's
-    # optimum, then constrained to the stability index >= model.stability_margin at every
-    # step (the fresh constrained cycles are the study's stage spine_stability_constrained);
-    # in a directory of their own, which no stage of the study depends on. Notebook 06b
-    # shows them beside the others when present (`dvc repro -f notebook_06b`). Measured
-    # on 12-22 (one thread, two stages at a time; trunkdyn.optimize.stability_constraint):
-    # at strength 1 the five subjects' constrained solves take 34-89 s each, fatigued
-    # (0.6424) 76-226 s after the weaker unconstrained cycle (13-131 s); all ten solve.
-    # A stage that fails says why: `dvc repro -k pipelines/experiments/dvc.yaml`
+    # Stability-constrained recruitment (tracker issue 14, section 2) with fatigued (0.6424)
+    # and recovered (0.7501) extensors: each subject's weaker cycle of the study's stage
+    # spine_stability, constrained to the stability index >= model.stability_margin at
+    # every step (the fresh constrained cycles are the study's stage
+    # spine_stability_constrained); in a directory of their own, which no stage of the
+    # study depends on. Notebook 06b shows them beside the others when present (`dvc repro
+    # -f notebook_06b`). Solve times: benchmarks/README.md ("Stability-constrained
+    # cycles"). A stage that fails says why: `dvc repro -k pipelines/experiments/dvc.yaml`
     # runs the others.
     wdir: ../..
     matrix:
       subject: ${model.subjects}
-      strength: ["0.6424"]
+      strength: ["0.6424", "0.7501"]
     cmd: >-
       trunkdyn spine-stability --subject ${item.subject} --strength ${item.strength}
       --constrained --angles data/synthetic_cycles/sub${item.subject}_angles.csv
-      --params params.yaml --solved results/muscles/sub${item.subject}.nc
+      --params params.yaml --solved results/spine_stability/sub${item.subject}_s${item.strength}.nc
       --out results/experiments/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.nc
       --summary results/experiments/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.json
     deps:
-      - results/muscles/sub${item.subject}.nc
+      - results/spine_stability/sub${item.subject}_s${item.strength}.nc
       - data/synthetic_cycles/sub${item.subject}_angles.csv
-      - lib/trunkdyn/model
-      - lib/trunkdyn/optimize
-      - lib/trunkdyn/stages/spine_stability.py
-      - lib/trunkdyn/stages/muscle_forces.py
+      - results/inputs/spine.json
       - data/published/table_6_1.csv
-    params:
-      - params.yaml:
-          - model
-          - muscle_forces
     outs:
       - results/experiments/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.nc
       - results/experiments/spine_stability_constrained/sub${item.subject}_s${item.strength}_c.json
