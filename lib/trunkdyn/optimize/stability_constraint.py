@@ -63,6 +63,29 @@ cheaper in subject 5. Raising the margin by the whole first shortfall took 2 sol
 subjects 1 and 2 but overshot (exact index 0.72 and 0.71, 325.8 and 490.9 W); not raising
 it took 3 (313.3 and 471.7 W).
 
+Where the first shortfall comes from (subject 1, the worst step of the first frozen
+solve, exact index −1.21 N·m/rad): with T exact but the tension per unit activation and
+the geometry still those of the freeze point, −0.19; with the solution's own tensions
+too, −1.37; with its geometry, −1.21. The tension per unit activation moves by up to
+16 N between the freeze point and the solution, with the translations (0.7 mm) and their
+rates (8 mm/s) through eq. 5.10's force–length and force–velocity factors; that, not
+the frozen T, is what the re-freezes correct. Tried and not kept (12-22, subject 1 fresh
+unless said; one thread, two at a time):
+
+- a second-order T: V = R⁻¹(H(α)E)_t with H_tt = RRᵀ at the freeze point (72
+  variables and 72 linear equalities a step) and the rows Aα + b − VᵀV − LLᵀ = mI, whose
+  index error is cubic instead of quadratic in Δα (0.01 against 0.2 N·m/rad for a 5 %
+  change of the activations): 76 instead of 104 iterations in the first solve, but
+  0.31 s an iteration against 0.18 (Ipopt's own linear algebra 0.21 s against 0.10), 48.3 s
+  against 33.2 s in all, two solves still (first shortfall 1.07 against 1.21);
+- the Cholesky pivots bounded away from zero, diag(L) ≥ 0.01 (a constraint at most 1e-4
+  N·m/rad stricter, with L never singular): subject 1 fatigued 162 + 129 iterations
+  against 243 + 135, subject 5 fresh 265 + 155 + 154 against 226 + 109 + 107;
+- Ipopt's default start instead of the unconstrained optimum: subject 1 114 + 87
+  iterations (against 104 + 58), subject 5 452 + 117 (first shortfall 6.4 N·m/rad);
+- a fatigued cycle started from the fresh constrained optimum: subject 1 three solves,
+  107 s, against two from the weaker unconstrained optimum.
+
 The feasible set is a subset of the unconstrained one, so the constrained optimum cannot
 cost less (a test checks it). Ipopt starts from the unconstrained optimum, with L the
 Cholesky factor of Eᵀ H E − mI shifted to be positive definite where it is not.
