@@ -119,6 +119,34 @@ def test_frozen_rows_are_the_condensed_stiffness_at_the_freeze_point(cycle):
         assert np.abs(moved - rows).max() > 1e-3 * np.abs(rows).max()
 
 
+def test_factor_start_is_the_ldl_factorisation_of_the_frozen_rows(cycle):
+    """The constraint's variables at the start are L D Lᵀ of A α + b − mI (unit L, D ≥ 0):
+    where that matrix is positive definite the rows start exactly at the margin; where it
+    is not, D stays positive (the matrix shifted) and the rows start off the margin."""
+    from trunkdyn.optimize import stability_constraint as stc
+
+    setup, kin, prob = cycle
+    part = kin.isel(time=slice(0, 3))
+    prob, free, _ = _solve(setup, part, prob)
+    th, thd, thdd = starts.kinematics_arrays(part)
+    params = np.array([starts.step_params(prob, th[t], thd[t], thdd[t]) for t in range(3)])
+    params = stc._linked(prob, params, free.x)
+    aug = stc.augmented_step(prob)
+    pf = stc._frozen_params(prob, aug, free.x, params)
+    index = stc.exact_index(prob, free.x, params)
+    i, j = np.tril_indices(6)
+    diag = i == j
+    for margin, pd in ((index.min() - 1.0, True), (index.max() + 1.0, False)):
+        factors = stc._factor_start(aug, free.x, pf, margin)
+        assert (factors[:, diag] > 0).all()
+        for t in range(3):
+            xa = np.concatenate([free.x[t], factors[t]])
+            rows = np.array(aug.function(xa, pf[t])[1]).ravel()[aug.n_base_g:]
+            target = np.where(diag, margin, 0.0)
+            scale = np.abs(rows).max()
+            assert np.allclose(rows, target, atol=1e-9 * scale) == pd
+
+
 def test_short_of_the_margin_after_the_last_refreeze_is_an_error(cycle, monkeypatch):
     """No exit returns a cycle whose exact index is below the margin: with one re-freeze
     allowed, the four steps (exact index 0.2-0.5 after the first solve at margin 1) fail

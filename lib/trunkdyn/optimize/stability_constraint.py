@@ -7,15 +7,15 @@ A smooth formulation Ipopt can take. The index is λ_min of the condensed stiffn
 S = H_θθ − H_θt H_tt⁻¹ H_tθ = Eᵀ H E with E = [I; T] (18 × 6) and T = −H_tt⁻¹ H_tθ, the
 translations' equilibrium response to the rotations. Per step
 
-    Eᵀ H E − L Lᵀ = m I,   L lower triangular (6 × 6), diag(L) ≥ 0   (21 variables and
-                                                                    21 equalities per step)
+    Eᵀ H E − L D Lᵀ = m I,   L unit lower triangular (6 × 6), D diagonal ≥ 0
+                             (21 variables, L's 15 and D's 6, and 21 equalities per step)
 
 H = H₀(q) + Σ_k F_k G_k(q), G_k = (q_gain/L_k) ∇L_k∇L_kᵀ + ∇²L_k, is linear in the
 tensions F_k = f_o,k α_k g_k(L_k, L̇_k) (eq. 5.10) and depends on the translations only
 through the geometry (millimetres against 2–20 cm moment arms).
 :func:`solve_constrained` freezes H₀, G_k, T and the tension per unit activation f_o g_k
 at the current iterate (parameters of the NLP: the rows are then linear in the activations
-and quadratic only in L), solves, and re-freezes at the new iterate until the exact index
+and polynomial only in L and D), solves, and re-freezes at the new iterate until the exact index
 (recomputed with NumPy from the solution's own geometry and tensions) is at least the
 margin less :data:`INDEX_TOL_N_M_RAD` at every step; no other exit returns a solution.
 Where the exact index still falls short, the next frozen problem asks for the margin plus
@@ -86,9 +86,26 @@ unless said; one thread, two at a time):
 - a fatigued cycle started from the fresh constrained optimum: subject 1 three solves,
   107 s, against two from the weaker unconstrained optimum.
 
+The factors are L D Lᵀ, not the Cholesky factor L Lᵀ with diag(L) ≥ 0 of the
+measurements above: where the index reaches the margin a pivot vanishes, and the rows'
+derivative in it, 2 L_ii with the Cholesky factor, vanishes with it (the binding rows
+degenerate), while with L D Lᵀ it is l_i l_iᵀ. That lets a re-frozen solve start from
+the last primal-dual point with a small barrier (:data:`REFREEZE_OPTIONS`), which with
+L Lᵀ took longer than a cold start. Measured side by side (12-22, the five subjects'
+fresh cycles from their unconstrained optima, one thread, two at a time; the constrained
+solves, and Ipopt's iterations in each): L Lᵀ, cold re-solves, 29.9, 30.9, 63.1, 43.2 and
+79.4 s (104 + 58, 104 + 60, 177 + 148, 110 + 113, 206 + 109 + 107); L D Lᵀ, cold, 19.8,
+26.0, 56.3, 42.5 and 103.9 s (56 + 54, 74 + 68, 117 + 183, 138 + 85, 253 + 167 + 125);
+L D Lᵀ with warm re-solves, 20.2, 21.1, 28.1, 42.0 and 67.8 s (56 + 48, 74 + 37,
+117 + 28, 138 + 73, 253 + 65 + 33): 179 s for the five against 246, at the same powers
+to 0.2 W (316.84, 474.62, 476.69, 487.14 and 925.38 W) and exact smallest indices (0.22,
+0.01, 0.23, 0.44 and 0.94 N·m/rad). The first solve from μ = 1e-3 instead of 1e-2 took
+177 s in all (subject 5: 151 + 60 iterations, subject 3: 220 + 28), not kept; from
+1e-1, subject 5 took 311 + 138 + 69.
+
 The feasible set is a subset of the unconstrained one, so the constrained optimum cannot
-cost less (a test checks it). Ipopt starts from the unconstrained optimum, with L the
-Cholesky factor of Eᵀ H E − mI shifted to be positive definite where it is not.
+cost less (a test checks it). Ipopt starts from the unconstrained optimum, with L and D
+the factors of Eᵀ H E − mI shifted to be positive definite where it is not.
 """
 
 from __future__ import annotations
@@ -106,7 +123,7 @@ from . import bridge
 
 __all__ = ["augmented_step", "solve_constrained", "frozen_terms", "step_tensions",
            "INDEX_TOL_N_M_RAD", "MAX_OUTER", "RELAXATION", "FIRST_RAISE",
-           "BARRIER_OPTIONS"]
+           "BARRIER_OPTIONS", "REFREEZE_OPTIONS"]
 
 NB = geo.N_BODIES
 N = geo.N_DOF
@@ -130,6 +147,13 @@ FIRST_RAISE = 0.5
 #: μ = 1e-2, as the weaker-muscle continuations (the first solve of subjects 1 and 2: 104
 #: iterations each, against 125 and 121 with the unconstrained cycle's adaptive barrier).
 BARRIER_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2}
+#: Ipopt options of a re-frozen solve, started from the last solve's primal-dual point
+#: (trunkdyn choice, measured; module docstring): the per-step scheme's warm start
+#: (:data:`.schemes.WARM_OPTIONS`), an adaptive barrier from μ = 1e-4 with the point and
+#: its bound multipliers pushed 1e-4 inside their bounds.
+REFREEZE_OPTIONS = {"ipopt.warm_start_init_point": "yes", "ipopt.warm_start_bound_push": 1e-4,
+                    "ipopt.warm_start_mult_bound_push": 1e-4, "ipopt.mu_init": 1e-4,
+                    "ipopt.mu_strategy": "adaptive"}
 _TRI = [(i, j) for i in range(NB) for j in range(i + 1)]
 _TRI_I = np.array([i for i, _ in _TRI])
 _TRI_J = np.array([j for _, j in _TRI])
@@ -181,9 +205,10 @@ def frozen_terms(hm: sk.HessianModel, q, tension_N) -> tuple[np.ndarray, np.ndar
 
 
 def augmented_step(problem):
-    """The step NLP (:class:`~.bridge.CasadiNLP`) with the Cholesky variables appended to
-    x, the frozen terms of :func:`_frozen_params` (A·diag(f_o g), 21 × n, and b) appended
-    to p and A·diag(f_o g)·α + b − LLᵀ (lower triangle) appended to g; the margin enters
+    """The step NLP (:class:`~.bridge.CasadiNLP`) with the 21 factor variables (L's strict
+    lower triangle and D on the diagonal, row by row) appended to x, the frozen terms of
+    :func:`_frozen_params` (A·diag(f_o g), 21 × n, and b) appended to p and
+    A·diag(f_o g)·α + b − L D Lᵀ (lower triangle) appended to g; the margin enters
     only through the bounds of those rows (= m I), so one translation (cached on
     ``problem``) serves every margin."""
     import casadi as ca
@@ -194,13 +219,20 @@ def augmented_step(problem):
     base = problem.nlp
     x, p, f, g = (base._nlp[k] for k in ("x", "p", "f", "g"))
     n_m, n_t = problem.setup.n_muscles, len(_TRI)
-    c = ca.SX.sym("chol", n_t)
+    c = ca.SX.sym("factors", n_t)
     a = ca.SX.sym("A", n_t * n_m)
     b = ca.SX.sym("b", n_t)
-    lmat = ca.SX(NB, NB)
+    # E^T H E - mI = L D L^T, L unit lower triangular (its strict lower triangle in c) and
+    # D diagonal >= 0 (the diagonal entries of c): where the index reaches the margin, the
+    # rows' derivative with respect to the vanishing pivot d is l l^T, not 0 (module
+    # docstring)
+    lmat, dvec = ca.SX.eye(NB), ca.SX(NB, 1)
     for k, (i, j) in enumerate(_TRI):
-        lmat[i, j] = c[k]
-    llt = ca.mtimes(lmat, lmat.T)
+        if i == j:
+            dvec[i] = c[k]
+        else:
+            lmat[i, j] = c[k]
+    llt = ca.mtimes([lmat, ca.diag(dvec), lmat.T])
     alpha = ca.vertcat(*[x[i] for i in problem.pos["alpha"]])
     tension = ca.vertcat(*step_tensions(problem.setup, problem.pos, x, p, ca))
     # eq. 5.10 is f_o α g(L, L̇): the tension per unit activation, f_o g, is frozen with H₀,
@@ -294,8 +326,9 @@ def _frozen_params(problem, aug, x, params) -> np.ndarray:
     return np.array(rows)
 
 
-def _cholesky_start(aug, x, pf, margin) -> np.ndarray:
-    """Cholesky factors of A α + b − mI at the starting points, shifted where needed."""
+def _factor_start(aug, x, pf, margin) -> np.ndarray:
+    """L D Lᵀ factors of A α + b − mI at the starting points, shifted where needed: per
+    step the strict lower triangle of the unit L with D on the diagonal, in row order."""
     n_t, n_m = len(_TRI), aug.tension.size1_out(0)
     out = np.zeros((x.shape[0], n_t))
     for t in range(x.shape[0]):
@@ -308,7 +341,11 @@ def _cholesky_start(aug, x, pf, margin) -> np.ndarray:
         lam = np.linalg.eigvalsh(m)[0]
         if lam < 1e-3:
             m = m + (1e-3 - lam) * np.eye(NB)
-        out[t] = _vech(np.linalg.cholesky(m))
+        chol = np.linalg.cholesky(m)                 # m = C Cᵀ, C = L diag(c_ii)
+        pivot = np.diag(chol).copy()
+        factors = chol / pivot                        # unit L: C's columns over c_ii
+        factors[np.diag_indices(NB)] = pivot ** 2     # D = diag(c_ii²)
+        out[t] = _vech(factors)
     return out
 
 
@@ -335,22 +372,25 @@ def solve_constrained(problem, kin, margin: float, *, x0=None, options: dict | N
     lbx, ubx, lbg, ubg = (np.tile(v, (n, 1)) for v in (aug.lbx, aug.ubx, aug.lbg, aug.ubg))
     nb, ng = aug.n_base_x, aug.n_base_g
     lbx[0, :nb], ubx[0, :nb], lbg[0, :ng], ubg[0, :ng] = sc.first_step_bounds(problem)
-    iters, chol, res, target = 0, None, None, float(margin)
+    iters, factors, res, target = 0, None, None, float(margin)
     for outer in range(1, MAX_OUTER + 1):
         lbg[:, ng:] = ubg[:, ng:] = _margin_rows(target)
         pf = _frozen_params(problem, aug, x, params)
         if res is None:
-            chol = _cholesky_start(aug, x, pf, margin)
-        # Re-frozen solves start from the last primal point only: started from its
-        # multipliers with a small barrier (schemes.WARM_OPTIONS) they took longer than the
-        # first solve on 20 and 60 steps (the margin's rows are degenerate at index = m).
-        res = cycle.solve(np.hstack([x, chol]), pf, lbx, ubx, lbg, ubg)
+            factors = _factor_start(aug, x, pf, margin)
+            res = cycle.solve(np.hstack([x, factors]), pf, lbx, ubx, lbg, ubg)
+        else:
+            # a re-frozen solve starts from the last primal-dual solution with a small
+            # barrier (REFREEZE_OPTIONS; module docstring)
+            warm = _cycle(problem, aug, n, {**(options or {}), **REFREEZE_OPTIONS})
+            res = warm.solve(np.hstack([x, factors]), pf, lbx, ubx, lbg, ubg,
+                             lam_g0=res.lam_g, lam_x0=res.lam_x)
         iters += res.iterations
         if not res.success:
             _fail(problem, kin, res, params, margin)
         solved = res.x[:, :nb]
         moved = np.max(np.abs(_postures(problem, solved, params) - _postures(problem, x, params)))
-        chol = res.x[:, nb:]
+        factors = res.x[:, nb:]
         shortfall = margin - exact_index(problem, solved, params).min()
         if shortfall < INDEX_TOL_N_M_RAD:      # the exact index reaches the margin
             x = solved
