@@ -287,7 +287,7 @@ stages:
   spine_stability_constrained:
     # Issue 14, section 2: each subject's fresh cycle with the stability index >=
     # model.stability_margin at every step, started from the muscle_forces optimum
-    # (trunkdyn.optimize.stability_constraint; 35-90 s a subject). The fatigued constrained
+    # (trunkdyn.optimize.stability_constraint; 20-70 s a subject). The fatigued constrained
     # cycles are in pipelines/experiments/dvc.yaml.
     foreach: ${model.subjects}
     do:
