@@ -83,13 +83,11 @@ def test_constrained_is_never_cheaper_and_keeps_the_margin(cycle):
     assert co_con["flexors"] + co_con["extensors"] > co_free["flexors"] + co_free["extensors"]
 
 
-def test_frozen_rows_are_the_condensed_stiffness_at_the_freeze_point(cycle):
-    """The constraint rows of a step frozen at a solved point: A·α + b is vech of the
-    exact condensed stiffness S there (NumPy, :func:`~trunkdyn.model.stiffness.
-    condensed_stiffness`), and the rows are linear in the activations with the slope of
-    eq. 5.10's tension per unit activation (f_o g frozen), so other activations move them
-    by exactly A·Δα."""
-    from trunkdyn.model import stiffness as sk
+@pytest.fixture(scope="module")
+def frozen3(cycle):
+    """Subject 1's first 3 steps solved unconstrained, and the constraint's rows frozen
+    there: (problem, solution, Dataset, linked step parameters, augmented step, frozen
+    parameters)."""
     from trunkdyn.optimize import stability_constraint as stc
 
     setup, kin, prob = cycle
@@ -99,13 +97,25 @@ def test_frozen_rows_are_the_condensed_stiffness_at_the_freeze_point(cycle):
     params = np.array([starts.step_params(prob, th[t], thd[t], thdd[t]) for t in range(3)])
     params = stc._linked(prob, params, free.x)
     aug = stc.augmented_step(prob)
-    pf = stc._frozen_params(prob, aug, free.x, params)
+    return prob, free, ds_free, params, aug, stc._frozen_params(prob, aug, free.x, params)
+
+
+def test_frozen_rows_are_the_condensed_stiffness_at_the_freeze_point(frozen3):
+    """The constraint rows of a step frozen at a solved point: A·α + b is vech of the
+    exact condensed stiffness S there (NumPy, :func:`~trunkdyn.model.stiffness.
+    condensed_stiffness`), and the rows are linear in the activations with the slope of
+    eq. 5.10's tension per unit activation (f_o g frozen), so other activations move them
+    by exactly A·Δα."""
+    from trunkdyn.model import stiffness as sk
+    from trunkdyn.optimize import stability_constraint as stc
+
+    prob, free, ds_free, params, aug, pf = frozen3
     q = stc._postures(prob, free.x, params)
     i, j = np.tril_indices(6)
     ng = aug.n_base_g
     rng = np.random.default_rng(3)
     for t in range(3):
-        xa = np.concatenate([free.x[t], np.zeros(len(i))])       # L = 0: the rows are A α + b
+        xa = np.concatenate([free.x[t], np.zeros(len(i))])       # D = 0: the rows are A α + b
         rows = np.array(aug.function(xa, pf[t])[1]).ravel()[ng:]
         s = sk.condensed_stiffness(aug.hessian_model.hessian(q[t], ds_free["tension_N"].values[t]))
         # the Dataset's tensions (its own evaluation) agree with the constraint's to ~1e-6 N
@@ -119,20 +129,13 @@ def test_frozen_rows_are_the_condensed_stiffness_at_the_freeze_point(cycle):
         assert np.abs(moved - rows).max() > 1e-3 * np.abs(rows).max()
 
 
-def test_factor_start_is_the_ldl_factorisation_of_the_frozen_rows(cycle):
+def test_factor_start_is_the_ldl_factorisation_of_the_frozen_rows(frozen3):
     """The constraint's variables at the start are L D Lᵀ of A α + b − mI (unit L, D ≥ 0):
     where that matrix is positive definite the rows start exactly at the margin; where it
     is not, D stays positive (the matrix shifted) and the rows start off the margin."""
     from trunkdyn.optimize import stability_constraint as stc
 
-    setup, kin, prob = cycle
-    part = kin.isel(time=slice(0, 3))
-    prob, free, _ = _solve(setup, part, prob)
-    th, thd, thdd = starts.kinematics_arrays(part)
-    params = np.array([starts.step_params(prob, th[t], thd[t], thdd[t]) for t in range(3)])
-    params = stc._linked(prob, params, free.x)
-    aug = stc.augmented_step(prob)
-    pf = stc._frozen_params(prob, aug, free.x, params)
+    prob, free, _, params, aug, pf = frozen3
     index = stc.exact_index(prob, free.x, params)
     i, j = np.tril_indices(6)
     diag = i == j
