@@ -101,7 +101,9 @@ L D Lᵀ with warm re-solves, 20.2, 21.1, 28.1, 42.0 and 67.8 s (56 + 48, 74 + 3
 to 0.2 W (316.84, 474.62, 476.69, 487.14 and 925.38 W) and exact smallest indices (0.22,
 0.01, 0.23, 0.44 and 0.94 N·m/rad). The first solve from μ = 1e-3 instead of 1e-2 took
 177 s in all (subject 5: 151 + 60 iterations, subject 3: 220 + 28), not kept; from
-1e-1, subject 5 took 311 + 138 + 69.
+1e-1, subject 5 took 311 + 138 + 69. With the first solve's start pushed 1e-4 inside its
+bounds (:data:`BARRIER_OPTIONS`; the same powers and indices): 21.8, 21.9, 25.6, 36.4
+and 46.2 s (63 + 50, 79 + 37, 86 + 28, 114 + 74, 145 + 58 + 40), 152 s for the five.
 
 The feasible set is a subset of the unconstrained one, so the constrained optimum cannot
 cost less (a test checks it). Ipopt starts from the unconstrained optimum, with L and D
@@ -145,8 +147,12 @@ RELAXATION = 0.5
 FIRST_RAISE = 0.5
 #: Ipopt's barrier in the frozen solves (trunkdyn choice, measured): monotone from
 #: μ = 1e-2, as the weaker-muscle continuations (the first solve of subjects 1 and 2: 104
-#: iterations each, against 125 and 121 with the unconstrained cycle's adaptive barrier).
-BARRIER_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2}
+#: iterations each, against 125 and 121 with the unconstrained cycle's adaptive barrier),
+#: and the start (the unconstrained optimum, many activations at 0) pushed 1e-4 inside its
+#: bounds instead of Ipopt's 1e-2 (the five first solves 63, 79, 86, 114 and 145
+#: iterations against 56, 74, 117, 138 and 253; 1e-6: 65, 104 and 109 in subjects 1, 4, 5).
+BARRIER_OPTIONS = {"ipopt.mu_strategy": "monotone", "ipopt.mu_init": 1e-2,
+                   "ipopt.bound_push": 1e-4, "ipopt.bound_frac": 1e-4}
 #: Ipopt options of a re-frozen solve, started from the last solve's primal-dual point
 #: (trunkdyn choice, measured; module docstring): the per-step scheme's warm start
 #: (:data:`.schemes.WARM_OPTIONS`), an adaptive barrier from μ = 1e-4 with the point and
