@@ -103,7 +103,7 @@ def _is_kernel(node: ast.FunctionDef) -> bool:
     """A numba kernel: decorated with njit/_lazy_njit or named *_kernel."""
     names = {getattr(d, "id", getattr(d, "attr", "")) for d in node.decorator_list}
     names |= {getattr(getattr(d, "func", None), "id", "") for d in node.decorator_list}
-    return node.name.endswith("_kernel") or bool(names & {"njit", "jit", "_lazy_njit"})
+    return node.name.endswith("_kernel") or bool(names & {"njit", "jit", "numba_kernel"})
 
 
 def test_modules_and_functions_are_small():

@@ -39,6 +39,15 @@ def test_a_damaged_file_is_rebuilt_with_a_notice(tmp_path, caplog):
     assert rc.cached_pickle("thing", lambda: 3, [src], {}, environ=env) == 2   # rewritten
 
 
+def test_a_result_that_cannot_be_pickled_is_returned_and_leaves_no_file(tmp_path):
+    src = tmp_path / "module.py"
+    src.write_text("x = 1\n")
+    env = {rc.ENV_CACHE: str(tmp_path / "cache")}
+    value = {"f": lambda: 1}                                    # lambdas do not pickle
+    assert rc.cached_pickle("thing", lambda: value, [src], {}, environ=env) is value
+    assert not list((tmp_path / "cache").iterdir())             # neither partial nor final
+
+
 def test_the_cached_derivation_is_the_derivation(tmp_path, monkeypatch):
     """Lagrange's equations from the cache equal those derived now, term by term."""
     from trunkdyn.model import eom

@@ -7,7 +7,6 @@ ANOVA; 30-s trials analysed over 10 cycles) keeps this module to a few tens of s
 from __future__ import annotations
 
 import hashlib
-import inspect
 import json
 import logging
 import os
@@ -155,28 +154,29 @@ def test_unreachable_scheduler_names_the_setting(monkeypatch):
         parallel.map_items(abs, [1, 2], scheduler_address="tcp://127.0.0.1:9")
 
 
-def _numba_cache_stats(_):
-    """Run λmax once in this process; cache hits and misses of its compiled kernels."""
+def _kernel_route(_):
+    """Run λmax once in this process; the C library it used and whether numba was imported."""
+    import sys
+
     import numpy as np
 
-    from trunkdyn.stability import lyapunov, max_lyapunov, neighbours
+    from trunkdyn.stability import max_lyapunov, native
 
     t = np.arange(3000) / 150.0
-    max_lyapunov(np.sin(2 * np.pi * t / 2.0) + 0.01 * np.sin(7.1 * t), dt_s=1 / 150.0)
-    hits = misses = 0
-    for kernel in (neighbours._kd_build, neighbours._kd_theiler_nn, lyapunov._curve_runs):
-        compiled = inspect.getclosurevars(kernel).nonlocals["compiled"]
-        hits += sum(compiled.stats.cache_hits.values())
-        misses += sum(compiled.stats.cache_misses.values())
-    return hits, misses
+    lam = max_lyapunov(np.sin(2 * np.pi * t / 2.0) + 0.01 * np.sin(7.1 * t), dt_s=1 / 150.0)
+    lib = native.native_library()
+    return (None if lib is None else lib._name), "numba" in sys.modules, lam.lambda_max
 
 
-def test_workers_load_numba_kernels_from_the_cache(cluster):
-    _numba_cache_stats(None)  # compiles and writes the cache if this checkout has none
-    stats = parallel.map_items(_numba_cache_stats, [0, 1],
-                               scheduler_address=cluster.scheduler_address)
-    for hits, misses in stats:
-        assert misses == 0 and hits >= 3
+def test_workers_load_the_compiled_kernels_from_the_cache(cluster):
+    from trunkdyn.stability import native
+
+    if native.native_library() is None:
+        pytest.skip("no C compiler: the workers compile numba's kernels instead")
+    here = _kernel_route(None)       # compiles the library if this machine has none
+    stats = parallel.map_items(_kernel_route, [0, 1], scheduler_address=cluster.scheduler_address)
+    for path, numba_imported, lam in stats:
+        assert path == here[0] and not numba_imported and lam == here[2]
 
 
 def test_scheduler_address_environment_overrides_params():

@@ -36,14 +36,13 @@ from pathlib import Path
 import casadi as ca
 
 from ..runtime.cache import ENV_CACHE, cache_dir
+from ..runtime.clib import ENV_COMPILE
 from ..runtime.log import get_logger
 
 __all__ = ["compiled", "cache_dir", "compiler", "ENV_CACHE", "ENV_COMPILE"]
 
 _log = get_logger(__name__)
 
-#: Environment variable: ``0`` keeps the step functions in CasADi's virtual machine.
-ENV_COMPILE = "TRUNKDYN_COMPILE"
 #: The compiler and its flags (a shared library, position independent; tcc links libm by
 #: itself).
 _COMMAND = ("tcc", "-shared", "-fPIC")

@@ -63,12 +63,17 @@ def cached_pickle(name: str, build, sources, versions: dict, environ=None):
             _log.warning("the cached %s in %s cannot be read (%s): built again", name, path,
                          exc)
     value = build()
+    tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{name}-")
         with os.fdopen(fd, "wb") as fh:
             pickle.dump(value, fh, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, path)
-    except OSError as exc:
+        tmp = None
+    except (OSError, pickle.PicklingError, TypeError, AttributeError) as exc:
         _log.debug("the %s is not cached (%s)", name, exc)
+    finally:
+        if tmp is not None:             # written in part: never left behind
+            Path(tmp).unlink(missing_ok=True)
     return value

@@ -21,9 +21,9 @@ worker's traceback.
 
 Items and results travel between processes serialised by Dask (pickle, in memory only);
 the local cluster's workers are started with a plain in-memory store, so nothing is ever
-spilled to disk. numba kernels (``cache=True``) are loaded in each worker from the
-on-disk cache beside the source (``__pycache__`` or ``NUMBA_CACHE_DIR``) rather than
-recompiled; the first run on a fresh checkout compiles them once.
+spilled to disk. The compiled stability kernels (:mod:`trunkdyn.stability.native`) are
+loaded in each worker from the machine's cache rather than recompiled; the first run on a
+fresh machine compiles them once.
 
 ``fn`` must be importable by the workers (a module-level function, or a
 :func:`functools.partial` of one), e.g. ``map_items(partial(muscle_forces,

@@ -1,7 +1,7 @@
 """Warm runner: DVC's per-trial stage commands run in a process that has already started.
 
 A ``trunkdyn trials`` stage spends most of its time starting: importing numpy,
-scipy.signal, xarray and the library, and loading the compiled numba kernels from their
+scipy.signal, xarray and the library, and loading the compiled kernels from their
 cache, not analysing its two trials (measured: benchmarks/README.md, "The pipeline"). With
 80 such stages a pipeline run pays the start-up 80 times. The warm runner pays it once:
 

@@ -10,7 +10,8 @@ from numpy.lib.stride_tricks import sliding_window_view
 from ..config import DEFAULTS
 from ..errors import InputError
 from .embedding import _check_int, as_series, embed, mean_period
-from .neighbours import _lazy_njit, theiler_neighbors
+from .native import kernel
+from .neighbours import theiler_neighbors
 
 __all__ = ["LyapunovResult", "max_lyapunov", "divergence_curve", "fit_slope"]
 
@@ -117,7 +118,8 @@ def divergence_curve(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int
     directly (no prefix sums), so the sums differ from the pair-by-pair ones only in
     their order (tests compare with nolds and the pairwise curve to 1e-12).
 
-    The loops are compiled with numba; ``np.log`` (vectorised) is applied to batches of
+    The loops are compiled (C, or numba: :mod:`~.native`); ``np.log`` (vectorised) is
+    applied to batches of
     about ``max_elements`` squared distances (at least one merged stretch, at most
     N + horizon samples), so memory is linear in N.
     """
@@ -313,9 +315,9 @@ def _curve_acc_kernel(buf, ra, rl, order, ub, us, ul, u_lo, u_hi, horizon, total
         p += ln
 
 
-_curve_runs = _lazy_njit(_curve_runs_kernel)
-_curve_d2 = _lazy_njit(_curve_d2_kernel)
-_curve_acc = _lazy_njit(_curve_acc_kernel)
+_curve_runs = kernel("curve_runs", _curve_runs_kernel)
+_curve_d2 = kernel("curve_d2", _curve_d2_kernel)
+_curve_acc = kernel("curve_acc", _curve_acc_kernel)
 
 
 def _divergence_dense(x: np.ndarray, neighbor: np.ndarray, horizon: int, dim: int,

@@ -5,37 +5,20 @@ more than ``theiler`` samples away in time: false nearest neighbours
 (:func:`~.dimension.fnn_dimension`, with the window 0 of Kennel et al. or the mean period)
 and Rosenstein's divergence (:func:`~.lyapunov.max_lyapunov`). :func:`theiler_neighbors`
 answers that one query exactly with a k-d tree written for it. Its kernels are plain
-functions compiled with numba on first use (``cache=True``: compiled once per machine,
-then loaded from ``__pycache__``), so importing :mod:`trunkdyn.stability` does not import
-numba.
+functions run as their C translation (or compiled by numba where no C compiler is;
+:mod:`~.native`), loaded on first use, so importing :mod:`trunkdyn.stability` compiles
+and loads nothing.
 """
 
 from __future__ import annotations
-
-import functools
 
 import numpy as np
 
 from ..errors import InputError
 from .embedding import _check_int
+from .native import kernel
 
 __all__ = ["theiler_neighbors"]
-
-
-def _lazy_njit(fn):
-    """``numba.njit(cache=True, nogil=True)(fn)``, compiled on the first call."""
-    compiled = None
-
-    @functools.wraps(fn)
-    def call(*args):
-        nonlocal compiled
-        if compiled is None:
-            import numba
-            compiled = numba.njit(cache=True, nogil=True)(fn)
-        return compiled(*args)
-
-    call.py_func = fn
-    return call
 
 
 def _kd_build_kernel(pts, leafsize):
@@ -341,8 +324,8 @@ def _kd_theiler_nn_kernel(pts, theiler, perm, xt, start, end, child, sdim, divlo
     return out, outd
 
 
-_kd_build = _lazy_njit(_kd_build_kernel)
-_kd_theiler_nn = _lazy_njit(_kd_theiler_nn_kernel)
+_kd_build = kernel("kd_build", _kd_build_kernel)
+_kd_theiler_nn = kernel("kd_theiler_nn", _kd_theiler_nn_kernel)
 
 
 def theiler_neighbors(points: np.ndarray, theiler: int, *,
