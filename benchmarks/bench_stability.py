@@ -527,19 +527,19 @@ def main(argv=None) -> int:
                              for k, r in mem.items()}
         results["memory_every_vector"] = {k: {kk: v for kk, v in r.items() if kk != "curve"}
                                           for k, r in mem_all.items()}
-        # max_lyapunov's loops are numba kernels compiled on first use and cached on disk
-        # (lib/trunkdyn/stability/__pycache__). Every measurement above and below is in a
-        # fresh interpreter, so its first call pays numba's import and the cache load
-        # (best-of excludes it; it is printed). Once, with an empty cache: the compile.
-        with tempfile.TemporaryDirectory(prefix="numba_cold_") as cold_dir:
+        # max_lyapunov's loops are C kernels compiled once per machine into the cache
+        # (numba kernels where no C compiler is). Every measurement above and below is in
+        # a fresh interpreter, so its first call pays the kernels' loading (best-of
+        # excludes it; it is printed). Once, with empty caches: the compile.
+        with tempfile.TemporaryDirectory(prefix="kernels_cold_") as cold_dir:
             cold = run_child(spec("trunk-6000", "trunkdyn", repeats=1),
-                             env={"NUMBA_CACHE_DIR": cold_dir})
+                             env={"NUMBA_CACHE_DIR": cold_dir, "TRUNKDYN_CACHE": cold_dir})
         if "error" in cold:
             print(f"  cold start: FAILED {cold['error']}")
         else:
-            print(f"  cold start (empty numba cache, trunk-6000): first call "
-                  f"{_fmt_s(cold['times_s'][0])} s = numba import + compilation of the kernels "
-                  "(once per checkout; later processes load them from the cache)")
+            print(f"  cold start (empty caches, trunk-6000): first call "
+                  f"{_fmt_s(cold['times_s'][0])} s = compilation of the kernels "
+                  "(once per machine; later processes load them from the cache)")
         results["cold_start"] = {k: v for k, v in cold.items() if k != "curve"}
 
         # 2. λmax --------------------------------------------------------------------
@@ -590,8 +590,8 @@ def main(argv=None) -> int:
                              if not method.startswith("trunkdyn") and "best_s" in tda else None)
                 rec.update(delta_pct=d_pct, curve_max_abs_diff=curve_diff, ratio=ratio,
                            ratio_every_vector=ratio_all)
-                extra = (f"  (first call {_fmt_s(rec['times_s'][0])} s: numba import + "
-                         "kernel cache load)") if method.startswith("trunkdyn") else ""
+                extra = (f"  (first call {_fmt_s(rec['times_s'][0])} s: the kernels' "
+                         "loading)") if method.startswith("trunkdyn") else ""
                 if method == "trunkdyn-all":
                     extra += (f"  λ differs from the followable pool's by {_fmt_pct(d_pct)} % "
                               "(another estimate, not the peers' curve)")
