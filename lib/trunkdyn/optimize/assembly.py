@@ -40,26 +40,56 @@ def cycle_kinematics(subject: int, n_steps: int = DEFAULTS.muscle_forces.n_steps
     return kin
 
 
-def setup_for(subject: int, model: Model = DEFAULTS.model, kin=None):
+def setup_for(subject: int, model: Model = DEFAULTS.model, kin=None, *, cache: bool = True):
     """Model setup of a subject: disc rest lengths at the chosen posture, muscles; with the
-    fields of ``model.profile`` (:meth:`trunkdyn.config.Model.resolved`)."""
+    fields of ``model.profile`` (:meth:`trunkdyn.config.Model.resolved`).
+
+    A pure function of the subject's row of Table 6.1, ``model``, the kinematics' rotations
+    (the rest posture may be the cycle's), MyoTorso's files and the package's model code,
+    so it is kept in the machine's cache under a key of exactly those
+    (:func:`trunkdyn.runtime.cache.cached_pickle`; ``cache=False`` always computes it)."""
+    from importlib.metadata import version
+
     from ..errors import InputError
+    from ..model.anthropometry import TABLE_6_1
+    from ..runtime.cache import cached_pickle
+    from .problem import problem_key_sources
+
+    from ..model import anthropometry as an
+
+    model = model.resolved()
+    subject = an.subject(subject).id                      # unknown subject → InputError
+    posture = model.rest_posture[subject - 1]
+    if posture != "upright" and kin is None:
+        raise InputError(f"the {posture} rest posture needs the kinematics")
+    theta = None if kin is None else np.asarray(kin["theta"].values, float)
+
+    def build():
+        return _setup(subject, model, theta)
+
+    if not cache:
+        return build()
+    versions = {lib: version(lib) for lib in ("numpy", "scipy", "sympy", "mujoco", "myo-sim")}
+    versions["inputs"] = repr((int(subject), model.model_dump_json(),
+                               None if theta is None else theta.tobytes().hex()))
+    return cached_pickle("setup", build, [*problem_key_sources(), TABLE_6_1], versions)
+
+
+def _setup(subject: int, model: Model, theta):
+    """:func:`setup_for`'s computation (``model`` resolved, ``theta`` the rotations or
+    None)."""
     from ..model import anthropometry as an
     from ..model import geometry as geo
     from ..model.muscles import myotorso_muscles
     from ..model.statics import rest_lengths
     from .formulation import make_setup
 
-    model = model.resolved()
     s = an.subject(subject)
     if model.head_arms:                                   # option: de Leva (1996)
         s = an.with_head_arms(s)
     posture = model.rest_posture[s.id - 1]
     q0 = geo.standing_q(s.disc_height)
     if posture != "upright":
-        if kin is None:
-            raise InputError(f"the {posture} rest posture needs the kinematics")
-        theta = np.asarray(kin["theta"].values)
         # cycle_start: the cycle closes where it starts; mean: the cycle's mean posture
         q0[0::3] = theta[-1] if posture == "cycle_start" else theta.mean(0)
     rest = rest_lengths(s, model.discs, model.gravity_m_s2, q_standing=q0)

@@ -39,7 +39,7 @@ from ..runtime.cache import ENV_CACHE, cache_dir
 from ..runtime.clib import ENV_COMPILE
 from ..runtime.log import get_logger
 
-__all__ = ["compiled", "cache_dir", "compiler", "ENV_CACHE", "ENV_COMPILE"]
+__all__ = ["compiled", "compiled_lazy", "derived_key", "cache_dir", "compiler", "ENV_CACHE", "ENV_COMPILE"]
 
 _log = get_logger(__name__)
 
@@ -63,6 +63,18 @@ def _key(functions: dict, cc: str) -> str:
     for name in sorted(functions):
         h.update(name.encode() + b"\0")
         h.update(functions[name].serialize().encode())
+    return h.hexdigest()[:24]
+
+
+def derived_key(*parts) -> str:
+    """A library key for functions derived from ``parts`` (text or bytes that determine
+    them, e.g. the serialised graph they are derived from and the source of the code that
+    derives them), with CasADi's version, the compiler's command and this module's source
+    (the code generation)."""
+    h = hashlib.sha256(f"derived\0casadi {ca.__version__}\0{' '.join(_COMMAND)}\0".encode())
+    h.update(Path(__file__).read_bytes())
+    for part in parts:
+        h.update(b"\0" + (part if isinstance(part, bytes) else str(part).encode()))
     return h.hexdigest()[:24]
 
 
@@ -96,15 +108,31 @@ def compiled(functions: dict, reverse: tuple = (), environ=None) -> dict:
     """``functions`` (name → ``casadi.Function``) as compiled externals with the same names,
     signatures and results, from the cache or built now (module docstring); the functions
     themselves where no compiler is available or compiling fails (a notice in the log)."""
+    return compiled_lazy(lambda: functions, {k: f.name() for k, f in functions.items()},
+                         reverse, environ=environ,
+                         key=None if compiler(environ) is None else _key(functions, ""))
+
+
+def compiled_lazy(build, names: dict, reverse: tuple = (), *, key: str | None = None,
+                  environ=None) -> dict:
+    """:func:`compiled` for functions that are expensive to derive: ``build()`` returns
+    them (name → ``casadi.Function``, whose CasADi names are ``names``) and is called only
+    when the library is not in the cache or there is no compiler. ``key`` names the
+    library; the caller makes it a digest of everything that determines the functions
+    (their graphs are then never serialised to compute it)."""
     cc = compiler(environ)
     if cc is None:
         if not _NOTICE.get("none"):
             _NOTICE["none"] = True
             _log.info("no tcc on the PATH (or %s=0): the step functions run in CasADi's "
                       "virtual machine (the same results, slower)", ENV_COMPILE)
-        return dict(functions)
-    library = cache_dir(environ) / f"trunkdyn_{_key(functions, cc)}.so"
+        return dict(build())
+    if key is None:
+        functions = build()
+        key = _key(functions, cc)
+    library = cache_dir(environ) / f"trunkdyn_{key}.so"
     if not library.exists():
+        functions = build()
         try:
             _build(functions, reverse, library, cc)
         except (OSError, RuntimeError) as exc:
@@ -112,4 +140,4 @@ def compiled(functions: dict, reverse: tuple = (), environ=None) -> dict:
                          "machine: %s", exc)
             return dict(functions)
         _log.debug("compiled %s into %s", ", ".join(sorted(functions)), library)
-    return {name: ca.external(f.name(), str(library)) for name, f in functions.items()}
+    return {name: ca.external(fname, str(library)) for name, fname in names.items()}

@@ -9,12 +9,14 @@ by :func:`evaluation_threads` threads.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
 from ..errors import InputError
 from .ipopt import SolveResult, solve_result, tune_allocator
-from .compiled import compiled
+from .compiled import compiled_lazy, derived_key
 from .step_nlp import CasadiNLP
 
 __all__ = ["CycleNLP", "evaluation_threads", "THREADS_ENV"]
@@ -116,11 +118,20 @@ class CycleNLP:
         # of motion.
         # the step functions, compiled to machine code where a compiler is available
         # (optimize.compiled; the same results either way)
-        fns = compiled({"objective": step.objective_function(),
-                        "constraints": step.constraint_function(),
-                        "hessian": step.hessian_function(),
-                        "jacobian": step.linked_jacobian_function(p_idx, x_idx)},
-                       reverse=("objective", "constraints"))
+        # Their graphs follow from the step's graph, the links and the code that derives
+        # them, so that is the library's key: a cached library is loaded without deriving
+        # (or serialising) the Hessian and the Jacobian at all.
+        key = derived_key(step.function.serialize(), repr((p_idx.tolist(), x_idx.tolist())),
+                          *(Path(__file__).with_name(m).read_bytes()
+                            for m in ("step_nlp.py", "cycle_nlp.py")))
+        fns = compiled_lazy(
+            lambda: {"objective": step.objective_function(),
+                     "constraints": step.constraint_function(),
+                     "hessian": step.hessian_function(),
+                     "jacobian": step.linked_jacobian_function(p_idx, x_idx)},
+            {"objective": "objective", "constraints": "constraints",
+             "hessian": "hess_step", "jacobian": "jac_linked"},
+            reverse=("objective", "constraints"), key=key)
         f, gf = mapped(fns["objective"])(X, Pm)
         g = mapped(fns["constraints"])(X, Pm)
         opts = dict(step.options)

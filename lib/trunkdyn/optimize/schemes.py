@@ -19,7 +19,7 @@ are returned for a cycle that failed.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,11 +31,10 @@ from ..model.newton_euler import newton_euler_residual
 from ..model.statics import disc_loads, s1_loads, turn_s1_loads
 from .cycle_nlp import CycleNLP
 from .ipopt import SolveResult
-from .step_nlp import CasadiNLP
-from ..config import DEFAULTS, RELAXED_BOUNDS
+from ..config import DEFAULTS
+from .problem import StepProblem, step_problem
 from .starts import initial_guess, kinematics_arrays, predicted_start, step_params
-from .formulation import (APPENDIX_B_BOUNDS, COST, STATE, STEP_S, Bounds, CostParameters,
-                          Setup, build_step_model, jerk_penalty)
+from .formulation import STATE, jerk_penalty
 
 __all__ = ["StepProblem", "step_problem", "CycleSolution", "solve_per_step",
            "solve_simultaneous", "evaluate_solution", "to_dataset", "SCHEMES",
@@ -60,67 +59,6 @@ WINDOW_OPTIONS = {"ipopt.mu_strategy": "adaptive"}
 MAX_LOOK_AHEAD_STEPS = 16
 NB = geo.N_BODIES
 _RATES = ("vy_mm_s", "ay_mm_s2", "vz_mm_s", "az_mm_s2")
-
-
-@dataclass
-class StepProblem:
-    """A translated per-step model and the positions of its parts in the NLP vectors."""
-
-    setup: Setup
-    model: object
-    nlp: CasadiNLP
-    bounds: Bounds
-    cost: CostParameters
-    dt: float
-    pos: dict = field(default_factory=dict)
-    build_s: float = 0.0
-    jerk_weight: float = 0.0
-
-
-def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
-                 cost: CostParameters = COST, dt: float = STEP_S,
-                 ipopt_tol: float = DEFAULTS.muscle_forces.ipopt_tol,
-                 bound_set: str = DEFAULTS.muscle_forces.bound_set,
-                 jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight,
-                 max_iter: int = DEFAULTS.muscle_forces.max_iter,
-                 options: dict | None = None) -> StepProblem:
-    """Build the Pyomo per-step model and translate it to CasADi/Ipopt once.
-
-    ``bounds``, ``cost``, ``ipopt_tol``, ``bound_set``, ``jerk_weight`` and ``max_iter``
-    are fields of :class:`trunkdyn.config.MuscleForces` (defaults: Appendix B's bounds, eq.
-    5.18, Ipopt's 1e-8 and 3000 iterations, the translational jerk's weight); ``bound_set``
-    ``relaxed`` uses
-    :data:`trunkdyn.config.RELAXED_BOUNDS` in place of ``bounds``; ``options`` are further
-    CasADi/Ipopt options.
-    """
-    if bound_set not in ("appendix_b", "relaxed"):
-        raise InputError(f"bound_set must be appendix_b or relaxed, got {bound_set!r}")
-    if bound_set == "relaxed":
-        bounds = Bounds(**RELAXED_BOUNDS)
-    t0 = time.perf_counter()
-    model = build_step_model(setup, bounds=bounds, cost=cost, dt=dt, jerk_weight=jerk_weight)
-    nlp = CasadiNLP(model, options={"ipopt.tol": ipopt_tol, "ipopt.max_iter": int(max_iter),
-                                    **(options or {})})
-    pos = {"alpha": nlp.var_positions(model.alpha)}
-    for name in STATE:
-        pos[name] = nlp.var_positions(getattr(model, name))
-        pos[f"prev_{name}"] = nlp.param_positions(getattr(model, f"prev_{name}"))
-    for name in ("theta", "theta_dot", "theta_ddot"):
-        pos[name] = nlp.param_positions(getattr(model, name))
-    pos["origin"] = nlp.var_positions(model.origin)
-    pos["origin_dot"] = nlp.var_positions(model.origin_dot)
-    pos["muscle_wrench"] = nlp.var_positions(model.muscle_wrench)
-    pos["eom"] = nlp.constraint_positions(model.eom)
-    pos["wrench_def"] = nlp.constraint_positions(model.wrench_def)
-    links = [model.newmark_v, model.newmark_x]
-    if jerk_weight > 0:
-        links.append(model.jerk)
-        pos["jerk_y"] = nlp.var_positions(model.jy_mm_s3)
-        pos["jerk_z"] = nlp.var_positions(model.jz_mm_s3)
-    # the constraints that link a step to its predecessor (freed at an unlinked first step)
-    pos["newmark"] = np.concatenate([nlp.constraint_positions(c) for c in links])
-    return StepProblem(setup=setup, model=model, nlp=nlp, bounds=bounds, cost=cost, dt=dt,
-                       pos=pos, build_s=time.perf_counter() - t0, jerk_weight=float(jerk_weight))
 
 
 @dataclass

@@ -216,7 +216,6 @@ def augmented_step(problem):
     aug.tension_per_activation = ca.Function("tension_per_activation", [x, p],
                                              [per_activation])
     aug.hessian_model = sk.HessianModel(problem.setup)
-    aug.solver = None
     aug._solvers = {}
     problem.__dict__["_stability_step"] = aug
     return aug

@@ -83,24 +83,65 @@ class CasadiNLP:
         # derivative graphs built from it (sizes: benchmarks/README.md).
         f = ca.cse(sense * out[0])
         g = ca.cse(ca.vertcat(*out[1:])) if self.constraints else ca.SX(0, 1)
+        self._finish(x, p, f, g, lbx=[-np.inf if v.lb is None else v.lb for v in self.variables],
+                     ubx=[np.inf if v.ub is None else v.ub for v in self.variables],
+                     lbg=lbg, ubg=ubg, options=options)
+
+    def _finish(self, x, p, f, g, *, lbx, ubx, lbg, ubg, options) -> None:
         self.lbg = np.array(lbg, float)
         self.ubg = np.array(ubg, float)
-        self.lbx = np.array([-np.inf if v.lb is None else v.lb for v in self.variables], float)
-        self.ubx = np.array([np.inf if v.ub is None else v.ub for v in self.variables], float)
+        self.lbx = np.array(lbx, float)
+        self.ubx = np.array(ubx, float)
         self.options = dict(IPOPT_OPTIONS)
         self.options.update(options or {})
         self.function = ca.Function("model", [x, p], [f, g], ["x", "p"], ["f", "g"])
         self._nlp = {"x": x, "p": p, "f": f, "g": g}
-        self.solver = ca.nlpsol("trunkdyn", "ipopt", self._nlp, self.options)
-        self._solvers = {None: self.solver}
+        self._solvers = {}          # Ipopt solvers of this step, made on first use
+
+    def parts(self) -> dict:
+        """What :meth:`from_parts` rebuilds this NLP from: its graph (``serialize()``), its
+        bounds and the model's current variable and parameter values (plain data, for
+        :func:`~.schemes.step_problem`'s cache)."""
+        return {"function": self.function.serialize(), "lbx": self.lbx, "ubx": self.ubx,
+                "lbg": self.lbg, "ubg": self.ubg, "x0": self.var_values(),
+                "p0": self.param_values()}
+
+    @classmethod
+    def from_parts(cls, parts: dict, options: dict | None = None) -> "CasadiNLP":
+        """The NLP of :meth:`parts`, without its Pyomo model: the same expression graph
+        (the stored function evaluated on new symbols gives the same operations in the
+        same order, so every derivative and compiled function is the same, tested), the
+        same bounds and values. ``variables`` and ``params`` are placeholders (``None``)
+        of the right lengths; there is no model to write a solution back into."""
+        self = cls.__new__(cls)
+        fn = ca.Function.deserialize(parts["function"])
+        x = ca.SX.sym("x", fn.size1_in(0))
+        p = ca.SX.sym("p", fn.size1_in(1))
+        f, g = fn(x, p)
+        self.model = None
+        self.variables = [None] * x.size1()
+        self.params = [None] * p.size1()
+        self.constraints = [None] * g.size1()
+        self.var_index, self.param_index = {}, {}
+        self._x0 = np.array(parts["x0"], float)
+        self._p0 = np.array(parts["p0"], float)
+        self._finish(x, p, f, g, lbx=parts["lbx"], ubx=parts["ubx"], lbg=parts["lbg"],
+                     ubg=parts["ubg"], options=options)
+        return self
+
+    @property
+    def solver(self):
+        """Ipopt on this step alone, with the NLP's own options (made on first use)."""
+        return self._solver_for(None)
 
     def _solver_for(self, extra: dict | None):
         """The solver with ``extra`` Ipopt options (compiled once per option set)."""
         key = None if not extra else tuple(sorted(extra.items()))
         if key not in self._solvers:
             opts = dict(self.options)
-            opts.update(extra)
-            self._solvers[key] = ca.nlpsol("trunkdyn_opts", "ipopt", self._nlp, opts)
+            opts.update(extra or {})
+            self._solvers[key] = ca.nlpsol("trunkdyn" if key is None else "trunkdyn_opts",
+                                           "ipopt", self._nlp, opts)
         return self._solvers[key]
 
     def hessian_function(self):
@@ -167,9 +208,13 @@ class CasadiNLP:
 
     # -- values --------------------------------------------------------------------------
     def param_values(self) -> np.ndarray:
+        if self.model is None:
+            return self._p0.copy()
         return np.array([p.value for p in self.params], float)
 
     def var_values(self) -> np.ndarray:
+        if self.model is None:
+            return self._x0.copy()
         return np.array([np.nan if v.value is None else v.value for v in self.variables], float)
 
     def evaluate(self, xv, pv=None):
@@ -186,7 +231,8 @@ class CasadiNLP:
         Bounds default to the model's; pass arrays to override them for this solve only
         (e.g. to relax a group of constraints). ``options`` are extra Ipopt options (a
         solver per option set is compiled once and kept). The solution is written back
-        into the Pyomo variables unless ``write_back`` is false.
+        into the Pyomo variables unless ``write_back`` is false (or the NLP was rebuilt
+        from its parts and has none).
         """
         solver = self._solver_for(options)
         pv = self.param_values() if p is None else np.asarray(p, float)
@@ -204,7 +250,7 @@ class CasadiNLP:
             kw["lam_x0"] = lam_x0
         sol = solver(**kw)
         res = solve_result(sol, solver.stats(), lbx, ubx, lbg, ubg)
-        if write_back:
+        if write_back and self.model is not None:
             for v, val in zip(self.variables, res.x):
                 v.set_value(float(val), skip_validation=True)
         return res
