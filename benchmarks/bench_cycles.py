@@ -5,8 +5,10 @@ For every subject of ``--subjects`` (default the five), ``trunkdyn muscle-forces
 code to compare with, set up with ``tools/setup.sh``), alternately, ``--repeat`` times
 each, one BLAS/OpenMP thread and one evaluation thread (``OMP_NUM_THREADS=1
 TRUNKDYN_THREADS=1``), the warm runner off. Per subject and checkout it prints the median
-of the command's wall time, ``solve_time_s`` and ``build_time_s``, the ratios of this
-checkout to the other, and whether the two give the same objective and Ipopt status.
+of the command's wall time, ``solve_time_s`` and ``build_time_s`` and, marked ¹, the first
+run's (the one that fills the machine's cache, which starts empty), the ratios of the
+medians of this checkout to the other's, and whether the two give the same objective and
+Ipopt status.
 
 Usage::
 
@@ -77,6 +79,9 @@ def main(argv=None) -> int:
                          for key in ("wall_s", "solve_s", "build_s")}
             print(f"{k:>7} {name:>8} {med[name]['wall_s']:8.2f} {med[name]['solve_s']:8.2f} "
                   f"{med[name]['build_s']:8.2f}  {rs[0]['objective_W']:.10g} {rs[0]['status']}")
+            first = rs[0]                   # the run that filled the cache
+            print(f"{k:>7} {name + '¹':>8} {first['wall_s']:8.2f} {first['solve_s']:8.2f} "
+                  f"{first['build_s']:8.2f}  (first run, empty cache)")
         same = (runs[(k, "this")][0]["objective_W"] == runs[(k, "before")][0]["objective_W"])
         ratio = {key: med["this"][key] / med["before"][key] for key in med["this"]}
         print(f"{k:>7} {'ratio':>8} {ratio['wall_s']:8.2f} {ratio['solve_s']:8.2f} "

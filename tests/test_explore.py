@@ -269,3 +269,73 @@ def test_step_controls_start_at_the_parameters(tiny_muscle_results):
     assert set(calls[-1]) == {"step", *explore.STEP_OVERRIDES}
     with pytest.raises(InputError, match="outside the cycle"):
         explore.step_controls(8, 8, config, lambda **kw: None)
+
+
+# ------------------------------------------------------------------ the whole cycle
+
+
+@pytest.fixture(scope="module")
+def tiny_cycle():
+    """Subject 1's SYNTHETIC cycle in 8 steps by the simultaneous scheme (the study's),
+    as the muscle_forces stage solves it."""
+    from trunkdyn.config import DEFAULTS
+    from trunkdyn.stages.muscle_forces import muscle_forces
+
+    config = DEFAULTS.updated({"model": {"subjects": [1]},
+                               "muscle_forces": {"n_steps": 8, "scheme": "simultaneous"}})
+    ds, _ = muscle_forces(1, config)
+    return config, ds
+
+
+def test_resolve_cycle_at_the_defaults_is_the_stage_s_cycle(tiny_cycle):
+    from trunkdyn.report import cycle_explore as ce
+
+    config, ds = tiny_cycle
+    view = ce.resolve_cycle(1, config)
+    stored = ce.stored_cycle(ds)
+    assert view.solved and view.status == "Solve_Succeeded"
+    assert view.objective_W == stored.objective_W           # the same problem, the same bits
+    np.testing.assert_array_equal(view.s1_compression_N, stored.s1_compression_N)
+    for g, a in stored.group_activation.items():
+        np.testing.assert_array_equal(view.group_activation[g], a)
+    assert view.parameters["extensor_strength"] == 1.0 and view.max_eom_residual < 1e-6
+    assert view.time_s.size == 8 and view.elapsed_s > 0
+
+
+def test_weaker_extensors_need_more_of_their_activation_over_the_cycle(tiny_cycle):
+    """Extensors at 64 % of their maximal force (Ch. 3's fatigued trunk): the extension
+    moment the cycle needs is the same, so the erector spinae's activation must rise
+    where they carry it, and the optimal power rises (the fresh optimum's activations
+    no longer suffice, and every feasible point of the weaker problem is one of the fresh
+    problem with activations scaled down on the weakened groups)."""
+    from trunkdyn.report import cycle_explore as ce
+
+    config, ds = tiny_cycle
+    fresh = ce.stored_cycle(ds)
+    weak = ce.resolve_cycle(1, config, extensor_strength=0.6424)
+    assert weak.solved and weak.max_eom_residual < 1e-6
+    assert weak.parameters["extensor_strength"] == 0.6424
+    assert weak.group_activation["ES"].max() > fresh.group_activation["ES"].max()
+    assert weak.objective_W > fresh.objective_W
+
+
+def test_resolve_cycle_checks_its_input(tiny_cycle):
+    from trunkdyn.report import cycle_explore as ce
+
+    config, _ = tiny_cycle
+    with pytest.raises(InputError, match="extensor_strength"):
+        ce.resolve_cycle(1, config, extensor_strength=1.5)
+    with pytest.raises(InputError, match="unknown parameter"):
+        ce.resolve_cycle(1, config, k_spine=3.0)
+
+
+def test_cycle_controls_call_back_with_every_parameter(tiny_cycle):
+    from trunkdyn.report import cycle_explore as ce
+
+    config, _ = tiny_cycle
+    calls = []
+    controls, box = ce.cycle_controls(config, lambda **kw: calls.append(kw))
+    assert set(controls) == {*explore.STEP_OVERRIDES, "extensor_strength"}
+    controls["extensor_strength"].value = 0.7
+    assert calls[-1]["extensor_strength"] == 0.7
+    assert calls[-1]["k_axial_N_m"] == pytest.approx(config.model.discs.k_axial_N_m)

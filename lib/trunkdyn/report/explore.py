@@ -8,7 +8,8 @@ those values.
   chosen embedding dimension, delay, fit window and Theiler window (Chapters 2-3).
 - :func:`trial_series`: the preprocessed series of a per-trial result of the pipeline.
 - :func:`resolve_step`: one time step of the muscle-force problem (Chapters 5-6) re-solved
-  with other disc stiffnesses, muscle gains or cost coefficients.
+  with other disc stiffnesses, muscle gains or cost coefficients (the whole cycle:
+  :mod:`~.cycle_explore`).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from ..optimize.formulation import STATE, metabolic_power
 __all__ = ["DivergenceView", "divergence_view", "trial_series", "plot_divergence",
            "StepView", "STEP_OVERRIDES", "step_parameters", "resolve_step", "stored_step", "plot_step",
            "show_widgets", "widgets_enabled", "ENV_WIDGETS", "WIDGETS_NOTE",
-           "divergence_controls", "step_controls"]
+           "divergence_controls", "step_controls", "parameter_sliders"]
 
 
 class DivergenceView(NamedTuple):
@@ -414,8 +415,7 @@ def divergence_controls(trial_files, default_file, settings: dict, callback):
 def step_controls(n_steps: int, step: int, config: Config, callback):
     """Notebook 06's controls: time step, disc stiffnesses, muscle gains, cost coefficients.
 
-    Each of :data:`STEP_OVERRIDES` starts at its value in ``config``;
-    the stiffnesses move on a log scale within a factor of 4 either way.
+    The parameters' sliders are :func:`parameter_sliders`.
 
     Parameters
     ----------
@@ -434,6 +434,17 @@ def step_controls(n_steps: int, step: int, config: Config, callback):
 
     if not 0 <= step < n_steps:
         raise InputError(f"time step {step} is outside the cycle's 0-{n_steps - 1}")
+    controls = {"step": widgets.IntSlider(value=step, min=0, max=n_steps - 1,
+                                          description="time step"),
+                **parameter_sliders(config)}
+    return controls, _controls_box(controls, callback)
+
+
+def parameter_sliders(config: Config) -> dict:
+    """A slider for each of :data:`STEP_OVERRIDES`, starting at its value in ``config``;
+    the stiffnesses move on a log scale within a factor of 4 either way."""
+    import ipywidgets as widgets
+
     value = step_parameters(config)
 
     def log_slider(name, label):
@@ -441,8 +452,7 @@ def step_controls(n_steps: int, step: int, config: Config, callback):
         return widgets.FloatLogSlider(value=v, base=10, min=np.log10(v / 4),
                                       max=np.log10(v * 4), description=label)
 
-    controls = {
-        "step": widgets.IntSlider(value=step, min=0, max=n_steps - 1, description="time step"),
+    return {
         "k_axial_N_m": log_slider("k_axial_N_m", "k axial (N/m)"),
         "k_shear_N_m": log_slider("k_shear_N_m", "k shear (N/m)"),
         "k_rot_N_m_rad": log_slider("k_rot_N_m_rad", "k rot (N·m/rad)"),
@@ -457,4 +467,3 @@ def step_controls(n_steps: int, step: int, config: Config, callback):
                                                     min=0.0, max=120.0,
                                                     description="cost cos (W/kg)"),
     }
-    return controls, _controls_box(controls, callback)
