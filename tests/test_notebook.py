@@ -334,15 +334,16 @@ def test_notebook_06_reduced(tmp_path, tiny_muscle_results):
                                   "tables_csv": str(r["tables"]),
                                   "params_path": str(r["params_path"]), "explore_step": 3})
     text, images = notebook_outputs(nb)
-    assert images == 6                     # subject 1's panels, S1 loads, moment shares,
+    assert images == 7                     # subject 1's panels, S1 loads, moment shares,
     #                                        translational accelerations, the extensors'
-    #                                        prices, the re-solved step
+    #                                        prices, the re-solved step, the stored cycle
     assert "demand (N·m)" in text and "largest pair" in text
     assert "largest closing error (N·m)" in text and "static compression (N)" in text
     assert "reversals y (%)" in text and "median price (W per N·m)" in text
     assert "compression_cap_N" in text
     assert "Ipopt: Solve_Succeeded" in text and "EOM residual" in text
     assert "interactive controls" in text
+    assert "power over the cycle" in text          # the whole cycle, stored, at the defaults
     saved = (tmp_path / "06.ipynb").read_text(encoding="utf-8")
     assert "widget-view+json" not in saved  # random widget ids are not kept
     html = (tmp_path / "06.html").read_text(encoding="utf-8")
