@@ -91,6 +91,9 @@ def _args_muscle_forces(p):
                    help=f"time steps per cycle (default {DEFAULTS.muscle_forces.n_steps})")
     p.add_argument("--out", default=None, help="write the per-subject netCDF here")
     p.add_argument("--summary", default=None, help="write the JSON summary here")
+    p.add_argument("--sto", default=None, metavar="DIR",
+                   help="also write activations, muscle forces (N) and coordinates as "
+                        "OpenSim Storage files (.sto, .mot) into DIR")
 
 
 def _run_muscle_forces(args):
@@ -99,7 +102,7 @@ def _run_muscle_forces(args):
     from ..stages.muscle_forces import muscle_forces
 
     _, summ = muscle_forces(args.subject, config, angles=args.angles, out=args.out,
-                            summary=args.summary)
+                            summary=args.summary, sto=args.sto)
     text = (f"subject {summ['subject']} ({summ['scheme']}, {summ['steps']} steps"
             f"{', SYNTHETIC kinematics' if summ['synthetic'] else ''}): max compression "
             f"{summ['max_compression_N']:.1f} N, max shear {summ['max_shear_N']:.1f} N, "

@@ -21,12 +21,14 @@ __all__ = ["muscle_forces"]
 
 
 def muscle_forces(subject: int, config: Config = DEFAULTS, *, angles=None,
-                  measure_memory: bool = False, out=None, summary=None):
+                  measure_memory: bool = False, out=None, summary=None, sto=None):
     """Solve one subject's cycle by ``config.muscle_forces.scheme``; returns (Dataset,
     summary dict), the summary with the machine's timings (:data:`~trunkdyn.optimize.
     results.TIMING_KEYS`). The Dataset goes to ``out`` (netCDF) and the summary without
     its timings to ``summary`` (JSON, the same for the same inputs), each atomically,
-    where given.
+    where given; with ``sto`` (a directory) the activations, muscle forces and coordinates
+    also go there as OpenSim Storage files (:func:`trunkdyn.io.opensim.write_cycle`), named
+    in the summary's ``sto_files``.
 
     A step Ipopt cannot solve raises :class:`~trunkdyn.errors.SolverError` naming it.
     """
@@ -60,5 +62,9 @@ def muscle_forces(subject: int, config: Config = DEFAULTS, *, angles=None,
                ds.attrs["ipopt_status"])
     summ = results.summary(ds, failed_steps=[], peak_python_bytes=peak,
                            timings={"solve_time_s": solve_s, "build_time_s": build_s})
+    if sto is not None:
+        from ..io.opensim import write_cycle
+
+        summ["sto_files"] = [str(p) for p in write_cycle(ds, sto)]
     write_outputs(ds, summ, out, summary, results.TIMING_KEYS)
     return ds, summ
