@@ -26,6 +26,11 @@ preprocess:
   # s, longest gap (missing frames x sampling interval) filled by a cubic spline in C3D
   # marker trajectories or segment angles (trunkdyn choice)
   max_gap_s: 0.1
+  # mm, largest change of a distance between two markers of one segment (thorax, pelvis,
+  # sensor) from its median over the recording; a frame beyond it is a gap
+  # (trunkdyn.segments.rigidity; trunkdyn choice: about 9x the largest change in the shared
+  # real recordings, 3.3 mm, docs/decisions.md, "Marker quality")
+  rigid_tolerance_mm: 30.0
 
 # Delay embedding and Rosenstein's λmax (Chapters 2-3; trunkdyn.stability).
 stability:

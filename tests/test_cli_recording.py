@@ -57,6 +57,7 @@ def test_angles_csv_agrees_with_vicon(cli, tmp_path, name):
     vicon = c.points[:, list(c.point_labels).index("LSpineAngles"), 0]
     assert summ["frames"] == len(table) == vicon.size
     assert summ["labels"]["C7"] == "C7" and summ["frames_trimmed"] == {"start": 0, "end": 0}
+    assert summ["rigid_outlier_frames"] == []          # the real walks' markers are rigid
     np.testing.assert_allclose(table["time_s"], (c.first_frame + np.arange(c.points.shape[0]))
                                / c.rate, atol=1e-6)
     flexion = table["flexion_deg"].to_numpy()

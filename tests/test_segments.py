@@ -79,11 +79,16 @@ def test_map_names_rotation_segments(tmp_path):
 
 
 def test_collinear_sensor_markers_are_refused(tmp_path):
+    """A frame whose sensor arm collapses onto its origin is not rigid: a gap, filled and
+    reported; without the rigidity check it is refused as collinear."""
     time, t10, s1 = _recording()
     t10[4, :, 1] = t10[4, :, 0]
     write_c3d(tmp_path / "t.c3d", time, t10, s1, rotations=False)
+    ds = read_recording(tmp_path / "t.c3d")
+    assert json.loads(ds.attrs["rigid_outlier_frames"]) == [["T10", 5, 5]]
+    assert ds.attrs["gaps_filled"] == 3                   # the sensor's three markers
     with pytest.raises(InputError, match="collinear") as err:
-        read_recording(tmp_path / "t.c3d")
+        read_recording(tmp_path / "t.c3d", rigid_tolerance_mm=1e9)
     assert err.value.where == "frame 5"
 
 

@@ -94,7 +94,8 @@ def analyze_recording(ds, preprocess: Preprocess = DEFAULTS.preprocess,
 #: Attributes of a C3D recording (:mod:`trunkdyn.segments.recording`) kept in the result.
 RECORDING_ATTRS = ("format", "c3d_content", "thorax_definition", "pelvis_definition",
                    "labels_used", "frames_trimmed_start", "frames_trimmed_end", "gaps_filled",
-                   "gap_frames", "sampling_rate_hz")
+                   "gap_frames", "rigid_tolerance_mm", "rigid_outlier_frames",
+                   "sampling_rate_hz")
 
 
 def analyze_trial(path, preprocess: Preprocess = DEFAULTS.preprocess,
@@ -103,7 +104,8 @@ def analyze_trial(path, preprocess: Preprocess = DEFAULTS.preprocess,
     """:func:`analyze_recording` of a file: a sensor export or a C3D file
     (:func:`trunkdyn.segments.read_recording`; ``markers`` a marker map for C3D, ``fs`` the
     rate of a file that gives none)."""
-    ds = read_recording(path, markers=markers, fs=fs, max_gap_s=preprocess.max_gap_s)
+    ds = read_recording(path, markers=markers, fs=fs, max_gap_s=preprocess.max_gap_s,
+                        rigid_tolerance_mm=preprocess.rigid_tolerance_mm)
     return analyze_recording(ds, preprocess, stability)
 
 

@@ -78,6 +78,12 @@ class Preprocess(Section):
     max_gap_s: NonNegativeFloat = Field(
         0.1, description="s, longest gap (missing frames x sampling interval) filled by a cubic "
                          "spline in C3D marker trajectories or segment angles (trunkdyn choice)")
+    rigid_tolerance_mm: PositiveFloat = Field(
+        30.0, description="mm, largest change of a distance between two markers of one segment "
+                          "(thorax, pelvis, sensor) from its median over the recording; a frame "
+                          "beyond it is a gap (trunkdyn.segments.rigidity; trunkdyn choice: "
+                          "about 9x the largest change in the shared real recordings, 3.3 mm, "
+                          "docs/decisions.md, \"Marker quality\")")
 
 
 class AMI(Section):

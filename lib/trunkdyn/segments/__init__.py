@@ -39,7 +39,8 @@ def read_marker_map(path) -> dict[str, str]:
 
 
 def read_recording(path: str | os.PathLike, *, markers=None, fs: float | None = None,
-                   max_gap_s: float = DEFAULTS.preprocess.max_gap_s):
+                   max_gap_s: float = DEFAULTS.preprocess.max_gap_s,
+                   rigid_tolerance_mm: float = DEFAULTS.preprocess.rigid_tolerance_mm):
     """Read a recording's thorax and pelvis: a ``.c3d`` file or a sensor export.
 
     Parameters
@@ -54,6 +55,9 @@ def read_recording(path: str | os.PathLike, *, markers=None, fs: float | None = 
         as 100 Hz otherwise, Chapter 3).
     max_gap_s : float
         C3D only: longest gap filled, s (:class:`trunkdyn.config.Preprocess`).
+    rigid_tolerance_mm : float
+        C3D markers only: frames in which a segment's markers are not rigid to this
+        tolerance are gaps (:mod:`trunkdyn.segments.rigidity`).
 
     Raises
     ------
@@ -65,7 +69,8 @@ def read_recording(path: str | os.PathLike, *, markers=None, fs: float | None = 
 
         mapping = (read_marker_map(markers) if isinstance(markers, (str, os.PathLike))
                    else markers)
-        return c3d_recording(read_c3d(path), markers=mapping, fs=fs, max_gap_s=max_gap_s)
+        return c3d_recording(read_c3d(path), markers=mapping, fs=fs, max_gap_s=max_gap_s,
+                             rigid_tolerance_mm=rigid_tolerance_mm)
     if markers is not None:
         raise InputError("a marker map (--markers) applies to C3D files only", source=str(path))
     from ..io import read_sensor_export

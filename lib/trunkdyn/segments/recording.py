@@ -22,7 +22,10 @@ gap is an error naming the frames. The result is the Dataset of
 with attributes saying what was read: ``c3d_content``, ``thorax_definition``,
 ``pelvis_definition``, ``labels_used`` (JSON ``{role: label}``), ``frames_trimmed_start``,
 ``frames_trimmed_end``, ``gaps_filled`` (count), ``gap_frames`` (JSON list of
-``[first, last]`` C3D frame numbers), ``frame_count_basis``.
+``[first, last]`` C3D frame numbers), ``frame_count_basis``; for markers also
+``rigid_tolerance_mm`` and ``rigid_outlier_frames`` (JSON ``[[cluster, first, last], ...]``:
+the frames in which a segment's markers were not rigid, :mod:`trunkdyn.segments.rigidity`,
+made gaps).
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ from ..io.validate import RATE_TOL, sensor_dataset
 from . import frames as fr
 from .gaps import common_span, fill_gaps, fill_rotation_gaps
 from .labels import MARKER_ROLES, find_role, find_roles, label_key
+from .rigidity import UNIT_MM, drop_outliers
 
 __all__ = ["SEGMENT_PAIRS", "c3d_recording"]
 
@@ -163,6 +167,32 @@ def _rate(content: C3DContent, fs: float | None, *, rotation: bool) -> float:
     return float(rate)
 
 
+def _rigid(channels: dict, clusters: dict, content: C3DContent, tolerance_mm: float):
+    """The channels with each cluster's non-rigid frames made gaps, and their report."""
+    unit = UNIT_MM.get(str(content.point_units).strip().lower())
+    if unit is None:
+        raise InputError(f"POINT:UNITS is {content.point_units!r}; expected mm, cm or m",
+                         source=content.source)
+    return drop_outliers(channels, clusters, tolerance_mm, unit,
+                         lambda k: content.first_frame + int(k) + 1)
+
+
+def _fill_rigid(channels, names, content, rate, max_gap_s, clusters, tolerance_mm):
+    """:func:`_fill` of marker channels after :func:`_rigid`; a gap too long to fill that
+    holds non-rigid frames says so."""
+    channels, rigid = _rigid(channels, clusters, content, tolerance_mm)
+    try:
+        return (*_fill(channels, names, content, rate, max_gap_s, rotation=False), rigid)
+    except InputError as exc:
+        if not rigid:
+            raise
+        where = "; ".join(f"{c} frames {a}-{b}" for c, a, b in rigid)
+        raise InputError(f"{exc.problem}; the markers of a segment were not rigid in {where} "
+                         f"(a distance more than preprocess.rigid_tolerance_mm = "
+                         f"{tolerance_mm:g} mm from its median), which made them gaps",
+                         source=content.source) from None
+
+
 def _fill(channels: dict, names: dict, content: C3DContent, rate: float, max_gap_s: float,
           *, rotation: bool):
     """Trim the ends and fill the gaps of every channel (:mod:`trunkdyn.segments.gaps`).
@@ -217,22 +247,24 @@ def _from_rotations(content, source, fs, max_gap_s):
                     fr.to_trunk_axes(mats["pelvis"], cp), rate, k0, trimmed, gaps, number, attrs)
 
 
-def _from_sensor_markers(content, index, fs, max_gap_s):
+def _from_sensor_markers(content, index, fs, max_gap_s, tolerance_mm):
     rate = _rate(content, fs, rotation=False)
     channels = {m: content.points[:, i] for m, i in index.items()}
     names = {m: f"marker {m}" for m in index}
-    xyz, k0, trimmed, gaps, number = _fill(channels, names, content, rate, max_gap_s,
-                                           rotation=False)
+    clusters = {s: [s + x for x in MARKER_SUFFIXES] for s in ("T10", "S1")}
+    xyz, k0, trimmed, gaps, number, rigid = _fill_rigid(channels, names, content, rate,
+                                                        max_gap_s, clusters, tolerance_mm)
     mats = [fr.sensor_frame(*(xyz[s + x] for x in MARKER_SUFFIXES), name=s,
                             source=content.source, frame_number=number) for s in ("T10", "S1")]
     attrs = {"c3d_content": "markers", "axis_convention": "sensor",
              "thorax_definition": "sensor T10 (markers T10_O, T10_X, T10_Y)",
              "pelvis_definition": "sensor S1 (markers S1_O, S1_X, S1_Y)",
-             "labels_used": json.dumps({m: m for m in index})}
+             "labels_used": json.dumps({m: m for m in index}),
+             "rigid_tolerance_mm": float(tolerance_mm), "rigid_outlier_frames": json.dumps(rigid)}
     return _dataset(content, mats[0], mats[1], rate, k0, trimmed, gaps, number, attrs)
 
 
-def _from_markers(content, found, plan, fs, max_gap_s):
+def _from_markers(content, found, plan, fs, max_gap_s, tolerance_mm):
     thorax_kind, back = plan
     roles = (_PIG if thorax_kind == "Plug-in Gait" else _ISB) + ("LASI", "RASI") + (
         ("LPSI", "RPSI") if back == "LPSI+RPSI" else ("SACR",))
@@ -240,8 +272,9 @@ def _from_markers(content, found, plan, fs, max_gap_s):
     rate = _rate(content, fs, rotation=False)
     channels = {r: content.points[:, found[r]] for r in roles}
     names = {r: f"marker {r} ({labels[r]})" if labels[r] != r else f"marker {r}" for r in roles}
-    xyz, k0, trimmed, gaps, number = _fill(channels, names, content, rate, max_gap_s,
-                                           rotation=False)
+    clusters = {"thorax": list(roles[:4]), "pelvis": list(roles[4:])}
+    xyz, k0, trimmed, gaps, number, rigid = _fill_rigid(channels, names, content, rate,
+                                                        max_gap_s, clusters, tolerance_mm)
     kw = {"source": content.source, "frame_number": number}
     if thorax_kind == "Plug-in Gait":
         thorax = fr.thorax_pig(xyz["C7"], xyz["T10"], xyz["CLAV"], xyz["STRN"], **kw)
@@ -254,12 +287,14 @@ def _from_markers(content, found, plan, fs, max_gap_s):
              "pelvis_definition": f"ASIS {labels['LASI']}, {labels['RASI']} and "
                                   + (f"mid-PSIS {labels['LPSI']}, {labels['RPSI']}"
                                      if back == "LPSI+RPSI" else labels["SACR"]),
-             "labels_used": json.dumps(labels)}
+             "labels_used": json.dumps(labels),
+             "rigid_tolerance_mm": float(tolerance_mm), "rigid_outlier_frames": json.dumps(rigid)}
     return _dataset(content, thorax, pelvis, rate, k0, trimmed, gaps, number, attrs)
 
 
 def c3d_recording(content: C3DContent, *, markers: dict | None = None, fs: float | None = None,
-                  max_gap_s: float = DEFAULTS.preprocess.max_gap_s):
+                  max_gap_s: float = DEFAULTS.preprocess.max_gap_s,
+                  rigid_tolerance_mm: float = DEFAULTS.preprocess.rigid_tolerance_mm):
     """The thorax and pelvis of a C3D file as a two-segment recording (module docstring).
 
     Parameters
@@ -272,6 +307,9 @@ def c3d_recording(content: C3DContent, *, markers: dict | None = None, fs: float
         Expected sampling rate, Hz; needed when the file gives none.
     max_gap_s : float
         Longest gap filled, s.
+    rigid_tolerance_mm : float
+        Largest change of a distance within a segment's markers from its median, mm;
+        frames beyond it are gaps (:mod:`trunkdyn.segments.rigidity`).
 
     Returns
     -------
@@ -286,9 +324,9 @@ def c3d_recording(content: C3DContent, *, markers: dict | None = None, fs: float
     if not any(r in mapping for r in MARKER_ROLES):
         index = _sensor_marker_index(content)
         if index is not None:
-            return _from_sensor_markers(content, index, fs, max_gap_s)
+            return _from_sensor_markers(content, index, fs, max_gap_s, rigid_tolerance_mm)
     found = _marker_roles(content, mapping)
     plan = _anatomical_plan(found)
     if plan is None:
         raise InputError(_missing_message(content, found), source=content.source)
-    return _from_markers(content, found, plan, fs, max_gap_s)
+    return _from_markers(content, found, plan, fs, max_gap_s, rigid_tolerance_mm)

@@ -53,6 +53,7 @@ def angles_summary(ds, values: np.ndarray) -> dict:
         "frames_trimmed": {"start": int(a.get("frames_trimmed_start", 0)),
                            "end": int(a.get("frames_trimmed_end", 0))},
         "gaps_filled": len(gaps), "gap_frames": gaps,
+        "rigid_outlier_frames": json.loads(a.get("rigid_outlier_frames", "[]")),
         "mean_deg": {c: float(v) for c, v in zip(COLUMNS[1:], values.mean(axis=0))},
         "range_deg": {c: float(v) for c, v in zip(COLUMNS[1:], np.ptp(values, axis=0))},
         "convention": CONVENTION,
@@ -65,7 +66,8 @@ def angles(path, out_csv=None, *, markers=None, fs: float | None = None,
 
     Returns ``(summary, time_s, angles_deg)``.
     """
-    ds = read_recording(path, markers=markers, fs=fs, max_gap_s=preprocess.max_gap_s)
+    ds = read_recording(path, markers=markers, fs=fs, max_gap_s=preprocess.max_gap_s,
+                        rigid_tolerance_mm=preprocess.rigid_tolerance_mm)
     values = np.degrees(kin.trunk_angles(ds))
     time = ds["time"].values
     summ = angles_summary(ds, values)
