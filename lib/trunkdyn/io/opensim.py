@@ -101,14 +101,10 @@ def _split(line: str) -> list[str]:
 
 def read_storage(path) -> Storage:
     """Read an OpenSim Storage (``.sto``) or motion (``.mot``) file (module docstring)."""
+    from .validate import read_text_file
+
     src = str(path)
-    try:
-        text = Path(path).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError("no such file", source=src) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read the file: {exc}", source=src) from None
-    lines = text.splitlines()
+    lines = read_text_file(path, "an OpenSim Storage file").splitlines()
     try:
         end = next(i for i, line in enumerate(lines) if line.strip().lower() == "endheader")
     except StopIteration:
