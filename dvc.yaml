@@ -411,6 +411,8 @@ stages:
       - data/synthetic_cycles
       - results/model/tables_6.csv
       - lib/trunkdyn/report/explore.py
+      - lib/trunkdyn/report/cycle_explore.py
+      - lib/trunkdyn/report/literature.py
       - lib/trunkdyn/optimize
       - lib/trunkdyn/model
     params:

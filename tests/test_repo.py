@@ -52,6 +52,38 @@ def test_every_stage_calls_the_cli():
         assert stage["cmd"].strip().startswith("trunkdyn "), name
 
 
+def _report_modules(notebook: Path) -> set[str]:
+    """The modules of trunkdyn.report a notebook's code cells import."""
+    nb = json.loads(notebook.read_text())
+    code = "\n".join("".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code")
+    names = set(re.findall(r"trunkdyn\.report\.(\w+)", code))
+    for group in re.findall(r"from trunkdyn\.report import ([\w, ]+)", code):
+        names |= {part.split(" as ")[0].strip() for part in group.split(",")}
+    return {n for n in names if (ROOT / "lib" / "trunkdyn" / "report" / f"{n}.py").exists()}
+
+
+def _undeclared_report_modules(stages: dict) -> list[str]:
+    missing = []
+    for name, stage in stages.items():
+        nbs = [d for d in stage.get("deps", []) if str(d).endswith(".ipynb")]
+        for nb in nbs:
+            for mod in sorted(_report_modules(ROOT / nb)):
+                path = f"lib/trunkdyn/report/{mod}.py"
+                if not any(d in (path, "lib/trunkdyn/report", "lib/trunkdyn") for d in stage["deps"]):
+                    missing.append(f"{name}: {path}")
+    return missing
+
+
+def test_a_notebook_stage_depends_on_the_report_modules_it_imports():
+    """The library side of a chapter notebook (trunkdyn.report) is among its stage's deps,
+    so that changing it reruns the notebook; the check finds a dependency taken away."""
+    stages = {n: s for n, s in _pipeline_stages().items() if n.startswith("notebook_")}
+    assert _undeclared_report_modules(stages) == []
+    cut = copy.deepcopy(stages)
+    cut["notebook_06"]["deps"].remove("lib/trunkdyn/report/cycle_explore.py")
+    assert _undeclared_report_modules(cut) == ["notebook_06: lib/trunkdyn/report/cycle_explore.py"]
+
+
 def test_per_trial_pipeline_files_follow_the_conditions(tmp_path, cli):
     """The committed pipelines/trials files are what `trunkdyn pipelines` writes from
     params.yaml; a condition dropped from the parameters removes its directory (lock
