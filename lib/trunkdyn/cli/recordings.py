@@ -1,5 +1,6 @@
 """The commands for recordings of other labs: ``trunkdyn angles`` (the thorax relative to
-the pelvis of a C3D file or sensor export, as CSV)."""
+the pelvis of a C3D file or sensor export, as CSV) and ``trunkdyn top-down`` (the net L5/S1
+moment of a Plug-in Gait recording by top-down inverse dynamics)."""
 
 from __future__ import annotations
 
@@ -37,5 +38,33 @@ def _run_angles(args) -> tuple[dict, str]:
     return summ, text
 
 
+TOP_DOWN_HELP = ("net L5/S1 moment of a Plug-in Gait .c3d by top-down inverse dynamics "
+                 "(Dumas & Wojtusch 2018 segments, a load in the hands)")
+
+
+def _args_top_down(p) -> None:
+    p.add_argument("path", help=".c3d file with the Plug-in Gait trunk, pelvis and arm markers")
+    p.add_argument("--mass-kg", required=True, type=float, help="body mass, kg")
+    p.add_argument("--load-kg", default=0.0, type=float, help="mass held in the hands, kg")
+    p.add_argument("--sex", choices=("male", "female"), default="male",
+                   help="column of the segment tables (default male)")
+    p.add_argument("--cutoff-hz", default=6.0, type=float,
+                   help="low-pass cut-off of the markers, Hz (default 6, Winter 2009)")
+    p.add_argument("--out", default=None, help="write the moment over time here (CSV)")
+
+
+def _run_top_down(args) -> tuple[dict, str]:
+    from ..stages.top_down import top_down
+
+    summ = top_down(args.path, args.out, mass_kg=args.mass_kg, load_kg=args.load_kg,
+                    sex=args.sex, cutoff_hz=args.cutoff_hz)
+    text = (f"{summ['source']}: peak L5/S1 extension moment {summ['peak_l5s1_moment_Nm']:.1f} "
+            f"N·m at {summ['peak_time_s']:.2f} s ({summ['load_kg']:g} kg load; without it "
+            f"{summ['peak_without_load_Nm']:.1f} N·m)"
+            + (f"\n  → {summ['out']}" if args.out else ""))
+    return summ, text
+
+
 #: The family's commands: name → (help, options, run).
-COMMANDS = {"angles": (ANGLES_HELP, _args_angles, _run_angles)}
+COMMANDS = {"angles": (ANGLES_HELP, _args_angles, _run_angles),
+            "top-down": (TOP_DOWN_HELP, _args_top_down, _run_top_down)}
