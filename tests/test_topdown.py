@@ -102,3 +102,54 @@ def test_the_command_prints_the_peak_and_writes_the_moment(cli, tmp_path):
     np.testing.assert_allclose(table[:, 1], r.moment_N_m, atol=1e-6)
     bad = cli("top-down", Path(__file__).parent / "data" / "gait_small.c3d", "--mass-kg", "70")
     assert bad.returncode == 2 and "LPSI, RPSI" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def _forward_up(content, frame, r):
+    """(forward, up) of lab points relative to L5/S1 at ``frame``: forward horizontal and
+    perpendicular to the pelvis's medio-lateral axis."""
+    lab = list(content.point_labels)
+    right = content.points[frame, lab.index("RASI")] - content.points[frame, lab.index("LASI")]
+    right[2] = 0.0
+    right /= np.linalg.norm(right)
+    forward = np.cross([0.0, 0.0, 1.0], right)
+
+    def at(point_m):
+        d = np.asarray(point_m) - r.lumbar_joint_m[frame]
+        return float(d @ forward), float(d[2])
+    return at, lambda name: at(content.points[frame, lab.index(name)] * 1e-3)
+
+
+def test_the_centres_lie_where_the_body_is(lift):
+    """Upright (the first frame): L5/S1 between the ASIS and PSIS and below them, the
+    cervical joint in front of C7 and just above the C7-notch line, the torso's centre of
+    mass between the back (T10) and front (STRN) markers and between L5/S1 and C7, the
+    head's above C7, and each arm segment's centre on its segment at its tabulated fraction
+    from the proximal end."""
+    r = top_down(lift, mass_kg=81.7)
+    at, marker = _forward_up(lift, 0, r)
+    asis, psis = marker("RASI"), marker("RPSI")
+    assert psis[0] < 0.0 < asis[0]
+    c7, notch, t10, strn = marker("C7"), marker("CLAV"), marker("T10"), marker("STRN")
+    cervical, torso = at(r.centres_m["cervical"][0]), at(r.centres_m["torso"][0])
+    assert c7[0] < cervical[0] < notch[0]
+    line = c7[1] + (notch[1] - c7[1]) * (cervical[0] - c7[0]) / (notch[0] - c7[0])
+    assert cervical[1] > line                            # 8° above the C7-notch line
+    assert t10[0] < torso[0] < strn[0] and 0.0 < torso[1] < c7[1]
+    # along the torso's axis 42 % of the way from the cervical joint to L5/S1, and 3.6 % of
+    # its length behind that axis (Dumas et al. 2007a: -3.6, -42.0 % in X forward, Y up)
+    axis = np.subtract(cervical, (0.0, 0.0))
+    length = np.hypot(*axis)
+    rel = np.subtract(torso, cervical)
+    along = -(rel @ axis) / length ** 2
+    behind = (rel @ np.array([axis[1], -axis[0]])) / length ** 2
+    assert along == pytest.approx(0.420, abs=0.01)
+    assert behind == pytest.approx(-0.036, abs=0.01)
+    assert at(r.centres_m["head"][0])[1] > c7[1]
+    lab = list(lift.point_labels)
+    p = {m: lift.points[0, lab.index(m)] * 1e-3 for m in ("LELB", "LWRA", "LWRB", "LFIN")}
+    wrist = 0.5 * (p["LWRA"] + p["LWRB"])
+    for name, prox, dist in (("forearm", p["LELB"], wrist), ("hand", wrist, p["LFIN"])):
+        frac = SEGMENTS["male"][name][1][1]
+        np.testing.assert_allclose(r.centres_m[f"{name}_L"][0], prox - frac * (dist - prox),
+                                   atol=1e-12)
+        assert 0 < -frac < 1                              # between the joints

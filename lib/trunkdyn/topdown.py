@@ -15,8 +15,10 @@ segment's length in its frame, joint centres from markers) are those of Dumas & 
 (2018, Handbook of Human Motion, Tables 1–7, after Dumas, Chèze & Verriest 2007a, J Biomech
 40:543, Table 2, for the torso); the lumbar joint centre from the ISB pelvis frame (Wu et
 al. 2002) scaled by pelvis width. The load is a point mass at the midpoint of the finger
-markers. ASSUMPTION: the elbow joint centre is the lateral elbow marker (Plug-in Gait has
-no medial one), the hand's distal end the finger marker; the segments' rotational inertia
+markers, held for the whole recording (there is no grasp or release: for a lift from the
+floor, the moments before the pick-up include a load not yet held). ASSUMPTION: the elbow
+joint centre is the lateral elbow marker (Plug-in Gait has no medial one), the hand's
+distal end the finger marker, the head's frame the torso's; the segments' rotational inertia
 is left out (for the torso at most about 6 N·m at 10 rad/s², with a radius of gyration of
 30 % of its length).
 
@@ -75,9 +77,11 @@ class TopDown:
     time_s: np.ndarray
     moment_N_m: np.ndarray            # net L5/S1 moment, extension positive, with the load
     moment_without_load_N_m: np.ndarray
-    lumbar_joint_m: np.ndarray        # (n, 3) the L5/S1 joint centre, lab frame
+    lumbar_joint_m: np.ndarray        # (n, 3) the L5/S1 joint centre, lab frame (filtered)
     segment_mass_kg: dict             # segment → mass (both sides together for the arms)
     load_kg: float
+    centres_m: dict                   # segment (arms per side, e.g. "hand_L") → (n, 3)
+    #                                   centre of mass, and "cervical" the joint centre
 
     @property
     def peak_N_m(self) -> float:
@@ -147,7 +151,8 @@ def _com_positions(p, ljc, sex) -> dict:
         ax, ay, az = axes
         return origin + ell * (frac[0] * ax + frac[1] * ay + frac[2] * az)
 
-    com = {"torso": along(cjc, seg["torso"][1], length, (x, y, zc)),
+    com = {"cervical": cjc,
+           "torso": along(cjc, seg["torso"][1], length, (x, y, zc)),
            "head": along(cjc, seg["head"][1], length * seg["head"][2] / seg["torso"][2],
                          (x, y, zc))}
     for side in "LR":
@@ -201,7 +206,8 @@ def top_down(content, *, mass_kg: float, load_kg: float = 0.0, sex: str = "male"
     p = _markers(content)
     ljc, axis = _lumbar_joint(p, sex)
     ljc_f = lowpass(ljc, fs, cutoff_hz=cutoff_hz)
-    com = _com_positions(p, ljc, sex)
+    centres = _com_positions(p, ljc, sex)
+    com = {k: v for k, v in centres.items() if k != "cervical"}
     masses = {name: SEGMENTS[sex][name.rsplit("_", 1)[0] if name[-2:] in ("_L", "_R")
                                   else name][0] * mass_kg for name in com}
     # M is the moment of the lower body on the upper body. The pelvis's medio-lateral axis
@@ -216,4 +222,4 @@ def top_down(content, *, mass_kg: float, load_kg: float = 0.0, sex: str = "male"
         key = name.rsplit("_", 1)[0] if name[-2:] in ("_L", "_R") else name
         per_segment[key] = per_segment.get(key, 0.0) + m
     t = (content.first_frame + np.arange(ljc.shape[0])) / fs
-    return TopDown(t, body + load, body, ljc_f, per_segment, float(load_kg))
+    return TopDown(t, body + load, body, ljc_f, per_segment, float(load_kg), centres)
