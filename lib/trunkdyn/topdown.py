@@ -36,6 +36,7 @@ import numpy as np
 from .errors import InputError
 from .kinematics import lowpass
 from .segments.labels import label_key
+from .segments.rigidity import UNIT_MM
 
 __all__ = ["SEGMENTS", "JOINTS", "TopDown", "top_down"]
 
@@ -103,13 +104,13 @@ def _markers(content) -> dict:
         raise InputError(f"the top-down estimate needs the Plug-in Gait markers "
                          f"{', '.join(missing)}, which the file does not have",
                          source=content.source)
-    scale = {"mm": 1e-3, "cm": 1e-2, "m": 1.0}.get(str(content.point_units).lower())
-    if scale is None:
+    unit_mm = UNIT_MM.get(str(content.point_units).strip().lower())
+    if unit_mm is None:
         raise InputError(f"POINT:UNITS is {content.point_units!r}; expected mm, cm or m",
                          source=content.source)
     out = {}
     for m in MARKERS:
-        xyz = content.points[:, keys[label_key(m)]] * scale
+        xyz = content.points[:, keys[label_key(m)]] * (1e-3 * unit_mm)
         if not np.isfinite(xyz).all():
             bad = np.flatnonzero(~np.isfinite(xyz).all(axis=1)) + content.first_frame + 1
             raise InputError(f"marker {m} is missing in frames {bad[0]}-{bad[-1]} (fill "
@@ -168,6 +169,11 @@ def _com_positions(p, ljc, sex) -> dict:
     return com
 
 
+def _segment(name: str) -> str:
+    """The table's segment of a centre's name (``hand_L`` → ``hand``)."""
+    return name[:-2] if name[-2:] in ("_L", "_R") else name
+
+
 def _moment(points, masses, ljc, axis, fs, cutoff_hz) -> np.ndarray:
     total = np.zeros(ljc.shape[0])
     for name, r in points.items():
@@ -208,8 +214,7 @@ def top_down(content, *, mass_kg: float, load_kg: float = 0.0, sex: str = "male"
     ljc_f = lowpass(ljc, fs, cutoff_hz=cutoff_hz)
     centres = _com_positions(p, ljc, sex)
     com = {k: v for k, v in centres.items() if k != "cervical"}
-    masses = {name: SEGMENTS[sex][name.rsplit("_", 1)[0] if name[-2:] in ("_L", "_R")
-                                  else name][0] * mass_kg for name in com}
+    masses = {name: SEGMENTS[sex][_segment(name)][0] * mass_kg for name in com}
     # M is the moment of the lower body on the upper body. The pelvis's medio-lateral axis
     # points to the right, and a turn about +right takes forward to up: the upper body's
     # extension. So the projection on it is the extension moment (a forward lean's weight
@@ -219,7 +224,6 @@ def top_down(content, *, mass_kg: float, load_kg: float = 0.0, sex: str = "male"
     load = _moment(load_pos, {"load": load_kg}, ljc_f, axis, fs, cutoff_hz) if load_kg else 0.0
     per_segment = {}
     for name, m in masses.items():
-        key = name.rsplit("_", 1)[0] if name[-2:] in ("_L", "_R") else name
-        per_segment[key] = per_segment.get(key, 0.0) + m
+        per_segment[_segment(name)] = per_segment.get(_segment(name), 0.0) + m
     t = (content.first_frame + np.arange(ljc.shape[0])) / fs
     return TopDown(t, body + load, body, ljc_f, per_segment, float(load_kg), centres)
