@@ -332,7 +332,12 @@ def test_notebook_06_reduced(tmp_path, tiny_muscle_results):
                       tmp_path / "06.html", cwd=ROOT,
                       parameters={"results_dir": str(r["nc"].parent),
                                   "tables_csv": str(r["tables"]),
-                                  "params_path": str(r["params_path"]), "explore_step": 3})
+                                  "params_path": str(r["params_path"]), "explore_step": 3,
+                                  # the pipeline's other outputs, absent here whether or not
+                                  # this checkout has run dvc repro
+                                  "anatomical_dir": str(tmp_path / "no_anatomical"),
+                                  "options_csv": str(tmp_path / "no_options.csv"),
+                                  "penalty_csv": str(tmp_path / "no_penalty.csv")})
     text, images = notebook_outputs(nb)
     assert images == 7                     # subject 1's panels, S1 loads, moment shares,
     #                                        translational accelerations, the extensors'
