@@ -38,7 +38,7 @@ from .kinematics import lowpass
 from .segments.labels import label_key
 from .segments.rigidity import UNIT_MM
 
-__all__ = ["SEGMENTS", "JOINTS", "TopDown", "top_down"]
+__all__ = ["SEGMENTS", "JOINTS", "TopDown", "top_down", "lumbar_joint_centre"]
 
 #: Dumas & Wojtusch (2018): mass fraction; centre of mass (forwards, upwards, rightwards)
 #: as a fraction of the segment's length from its proximal joint centre; reference length,
@@ -119,16 +119,23 @@ def _markers(content) -> dict:
     return out
 
 
-def _lumbar_joint(p, sex):
-    """The L5/S1 joint centre and the pelvis's medio-lateral axis (ISB pelvis frame)."""
-    z = _unit(p["RASI"] - p["LASI"])
-    mid_asi = 0.5 * (p["LASI"] + p["RASI"])
-    mid_psi = 0.5 * (p["LPSI"] + p["RPSI"])
-    y = _unit(np.cross(z, mid_asi - mid_psi))
+def lumbar_joint_centre(lasi, rasi, back, *, sex: str = "male"):
+    """The L5/S1 joint centre (n, 3) and the pelvis's medio-lateral axis (n, 3, to the
+    right) from the ASIS and the back of the pelvis (mid-PSIS or SACR): the ISB pelvis
+    frame (Wu et al. 2002) and the offset of :data:`JOINTS` scaled by the median ASIS
+    distance (Dumas & Wojtusch 2018); positions in any one length unit."""
+    z = _unit(rasi - lasi)
+    mid_asi = 0.5 * (lasi + rasi)
+    y = _unit(np.cross(z, mid_asi - back))
     x = np.cross(y, z)
-    w = _median_distance(p["LASI"], p["RASI"])
+    w = _median_distance(lasi, rasi)
     fx, fy, fz = JOINTS[sex]["lumbar"]
     return mid_asi + w * (fx * x + fy * y + fz * z), z
+
+
+def _lumbar_joint(p, sex):
+    """:func:`lumbar_joint_centre` of the Plug-in Gait pelvis markers ``p``."""
+    return lumbar_joint_centre(p["LASI"], p["RASI"], 0.5 * (p["LPSI"] + p["RPSI"]), sex=sex)
 
 
 def _com_positions(p, ljc, sex) -> dict:

@@ -1,0 +1,255 @@
+"""A movement's drive for the trunk model (trunkdyn.drive, trunkdyn.io.drive, `trunkdyn
+cycle`): known motions recovered exactly, the real stoop lift, OpenSim's coordinates, the
+CSV's round trip and bad inputs."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from trunkdyn.cli import main as cli_main
+from trunkdyn.drive import GAIT_BACK_OFFSET_M, mot_drive, recording_drive
+from trunkdyn.errors import InputError
+from trunkdyn.io import read_c3d
+from trunkdyn.io.c3d import C3DContent
+from trunkdyn.io.drive import read_drive_file, write_drive_file
+from trunkdyn.io.opensim import read_storage, write_storage
+from trunkdyn.topdown import lumbar_joint_centre
+
+from .test_cli import _one_line_error
+
+DATA = Path(__file__).parent / "data"
+LIFT = DATA / "stoop_lift_15kg.c3d"
+FS = 50.0
+
+#: An upright body in the lab (x forwards, y left, z up), mm: a symmetric pelvis and
+#: Plug-in Gait thorax, the fingers held in front.
+PELVIS = {"LASI": (0, 120, 1000), "RASI": (0, -120, 1000), "LPSI": (-150, 50, 1030),
+          "RPSI": (-150, -50, 1030)}
+THORAX = {"C7": (-100, 0, 1450), "T10": (-130, 0, 1250), "CLAV": (40, 0, 1420),
+          "STRN": (80, 0, 1260), "LFIN": (300, 150, 900), "RFIN": (300, -150, 900)}
+HIP = np.array([-40.0, 0.0, 920.0])
+
+
+def _turn(points, angle, about):
+    """Points (n, 3) turned forwards (about +y: up towards forwards) by ``angle`` (n,)
+    about the points ``about`` (n, 3)."""
+    r = Rotation.from_rotvec(np.outer(angle, [0.0, 1.0, 0.0])).as_matrix()
+    return about + np.einsum("nij,nj->ni", r, points - about)
+
+
+def _moving_body(n=150):
+    """Markers of a pelvis tilting by φ(t) about the hip while it shifts, and a thorax and
+    hands flexing by θ(t) about the lumbar joint centre: (content, φ, θ, L5/S1 path mm,
+    hands' midpoint path mm)."""
+    t = np.arange(n) / FS
+    s = np.sin(np.pi * t / t[-1])
+    phi, theta = np.radians(55.0) * s ** 2, np.radians(30.0) * s - np.radians(5.0) * t
+    shift = np.stack([-60 * s, 0 * s, -90 * s ** 2], 1)
+    rest = {k: np.repeat(np.array(v, float)[None], n, 0) for k, v in {**PELVIS, **THORAX}.items()}
+    pelvis = {k: _turn(rest[k], phi, HIP) + shift for k in PELVIS}
+    back = 0.5 * (np.array(PELVIS["LPSI"], float) + PELVIS["RPSI"])
+    ljc0, _ = lumbar_joint_centre(np.array([PELVIS["LASI"]], float),
+                                  np.array([PELVIS["RASI"]], float), back[None])
+    ljc = _turn(np.repeat(ljc0, n, 0), phi, HIP) + shift
+    thorax = {k: _turn(_turn(rest[k], phi, HIP) + shift, theta, ljc) for k in THORAX}
+    markers = {**pelvis, **thorax}
+    labels = tuple(markers)
+    content = C3DContent(source="moving.c3d", rate=FS, first_frame=0, point_labels=labels,
+                         points=np.stack([markers[k] for k in labels], 1), point_units="mm",
+                         rotation_labels=(), rotations=np.zeros((0, 0, 3, 3)),
+                         rotation_rate=None, rotation_first_frame=0, synthetic=1)
+    hands = 0.5 * (thorax["LFIN"] + thorax["RFIN"])
+    return content, phi, theta, ljc, hands
+
+
+def test_a_known_motion_is_recovered_exactly():
+    """Pelvis tilt, trunk flexion about the pelvis, the lumbar joint centre's path and the
+    hands' path of markers moved by known rotations and shifts (unfiltered)."""
+    content, phi, theta, ljc, hands = _moving_body()
+    d = recording_drive(content, cutoff_hz=None)
+    np.testing.assert_allclose(d["pelvis_angle"].values, phi, atol=1e-9)
+    np.testing.assert_allclose(d["trunk_angle"].values, theta - theta[0], atol=1e-9)
+    np.testing.assert_allclose(d["lumbar_angle"].values, d["trunk_angle"].values)
+    np.testing.assert_allclose(d["pelvis_y"].values, 1e-3 * (ljc[:, 0] - ljc[0, 0]), atol=1e-9)
+    np.testing.assert_allclose(d["pelvis_z"].values, 1e-3 * ljc[:, 2], atol=1e-9)
+    np.testing.assert_allclose(d["hand_y"].values, 1e-3 * (hands[:, 0] - ljc[0, 0]), atol=1e-9)
+    np.testing.assert_allclose(d["hand_z"].values, 1e-3 * hands[:, 2], atol=1e-9)
+    assert d.attrs["hands"] == "midpoint of LFIN and RFIN"
+    assert d.attrs["synthetic"] == 1
+    # the default low-pass leaves this smooth motion nearly as it is
+    f = recording_drive(content)
+    assert np.abs(f["pelvis_angle"].values - phi).max() < np.radians(0.5)
+
+
+def test_a_standing_trial_is_the_reference_posture():
+    """The same motion started from a flexed posture: with the upright body as the standing
+    trial, the angles are measured from upright, not from the first frame."""
+    content, phi, theta, _, _ = _moving_body()
+    k = 40                                                 # start part-way into the movement
+    late = dataclasses.replace(content, points=content.points[k:])
+    upright = dataclasses.replace(content, points=content.points[:1].repeat(30, 0))
+    d = recording_drive(late, standing=upright, cutoff_hz=None)
+    np.testing.assert_allclose(d["pelvis_angle"].values, phi[k:], atol=1e-9)
+    np.testing.assert_allclose(d["trunk_angle"].values, theta[k:] - theta[0], atol=1e-9)
+    first = recording_drive(late, cutoff_hz=None)
+    assert first["pelvis_angle"].values[0] == pytest.approx(0.0, abs=1e-12)
+    assert "standing trial" in d.attrs["reference_posture"]
+
+
+def test_the_real_stoop_lift():
+    """Millard et al.'s lift: the pelvis tilts about 60° (10° → 70° against the vertical),
+    the thorax flexes about 29° on it at most and ends leaning back; the hands go down to
+    the box and the lumbar joint centre drops and moves back."""
+    d = recording_drive(read_c3d(LIFT))
+    pel, trunk = np.degrees(d["pelvis_angle"].values), np.degrees(d["trunk_angle"].values)
+    assert 55 < pel.max() < 65 and abs(pel[0]) < 0.5
+    assert 26 < trunk.max() < 32 and trunk[-1] < -5
+    assert d["hand_z"].values.min() < 0.3 < 0.7 < d["hand_z"].values[0]
+    assert d["pelvis_z"].values.min() < d["pelvis_z"].values[0] - 0.1
+    assert d["pelvis_y"].values.min() < -0.08
+    # thorax flexion on the pelvis is, for a sagittal movement, the difference of their
+    # inclinations, computed here from the raw markers on its own
+    c = read_c3d(LIFT)
+    p = {lab: c.points[:, c.point_labels.index(lab)] for lab in
+         ("C7", "T10", "CLAV", "STRN", "LASI", "RASI", "LPSI", "RPSI")}
+    axis = 0.5 * (p["CLAV"] + p["C7"]) - 0.5 * (p["STRN"] + p["T10"])
+    fwd = np.array([float(v) for v in d.attrs["sagittal_forward"].strip("[]").split(",")])
+    incl = np.arctan2(axis @ fwd, axis[:, 2])
+    right = p["RASI"] - p["LASI"]
+    ant = 0.5 * (p["LASI"] + p["RASI"]) - 0.5 * (p["LPSI"] + p["RPSI"])
+    up = np.cross(right, ant)
+    up /= np.linalg.norm(up, axis=1, keepdims=True)
+    tilt = np.arctan2(up @ fwd, up[:, 2])
+    raw = recording_drive(c, cutoff_hz=None)
+    np.testing.assert_allclose(raw["pelvis_angle"].values, tilt - tilt[0], atol=1e-7)
+    rel = (incl - tilt) - (incl - tilt)[0]
+    assert np.abs(raw["trunk_angle"].values - rel).max() < np.radians(2.5)
+
+
+def _mot(tmp_path, columns, in_degrees=True, n=60):
+    t = np.arange(n) / 100.0
+    path = tmp_path / "ik.mot"
+    write_storage(path, t, {k: v(t) for k, v in columns.items()}, name="Coordinates",
+                  in_degrees=in_degrees)
+    return path, t
+
+
+def test_opensim_coordinates_become_a_drive(tmp_path):
+    """pelvis_tilt, pelvis_tx/ty and lumbar_extension (in degrees): forward tilt and
+    flexion are their negatives, the lumbar joint is the back joint's offset turned by the
+    tilt."""
+    path, t = _mot(tmp_path, {"pelvis_tilt": lambda t: -40 * t, "pelvis_tx": lambda t: 0.3 * t,
+                              "pelvis_ty": lambda t: 0.95 - 0.1 * t,
+                              "lumbar_extension": lambda t: -20 * t,
+                              "hip_flexion_r": lambda t: 60 * t})
+    d = mot_drive(read_storage(path), source=str(path), cutoff_hz=None)
+    tilt = np.radians(-40 * t)
+    np.testing.assert_allclose(d["pelvis_angle"].values, -tilt, atol=1e-9)
+    np.testing.assert_allclose(d["lumbar_angle"].values, np.radians(20 * t), atol=1e-9)
+    dx, dy = GAIT_BACK_OFFSET_M
+    y = 0.3 * t + dx * np.cos(tilt) - dy * np.sin(tilt)
+    z = 0.95 - 0.1 * t + dx * np.sin(tilt) + dy * np.cos(tilt)
+    np.testing.assert_allclose(d["pelvis_y"].values, y - y[0], atol=1e-7)
+    np.testing.assert_allclose(d["pelvis_z"].values, z, atol=1e-7)
+    assert "hand_y" not in d
+    # a forward tilt moves the lumbar joint (behind and above the pelvis origin) forwards
+    assert d["pelvis_y"].values[-1] > 0.3 * t[-1]
+
+
+def test_per_level_lumbar_coordinates_in_radians(tmp_path):
+    levels = {"L5_S1_FE": -0.05, "L4_L5_FE": -0.06, "L3_L4_FE": -0.04, "L2_L3_FE": -0.03,
+              "L1_L2_FE": -0.02, "T12_L1_FE": -0.01}
+    cols = {"pelvis_tilt": lambda t: 0 * t, "pelvis_tx": lambda t: 0 * t,
+            "pelvis_ty": lambda t: 0 * t + 1}
+    cols |= {k: (lambda t, r=r: r * t * 10) for k, r in levels.items()}
+    path, t = _mot(tmp_path, cols, in_degrees=False)
+    d = mot_drive(read_storage(path), cutoff_hz=None)
+    lumbar = -sum(r for k, r in levels.items() if not k.startswith("T12")) * t * 10
+    np.testing.assert_allclose(d["lumbar_angle"].values, lumbar, atol=1e-7)
+    np.testing.assert_allclose(d["trunk_angle"].values, lumbar + 0.01 * t * 10, atol=1e-7)
+
+
+def test_the_drive_file_round_trip(tmp_path):
+    content, *_ = _moving_body(60)
+    d = recording_drive(content)
+    write_drive_file(d, tmp_path / "d.csv")
+    back = read_drive_file(tmp_path / "d.csv")
+    for v in d.data_vars:
+        np.testing.assert_allclose(back[v].values, d[v].values, rtol=1e-14, atol=1e-15)
+    assert back.attrs["synthetic"] == 1
+    assert (tmp_path / "d.csv").read_text().startswith("# SYNTHETIC DATA")
+    assert back.attrs["hands"] == d.attrs["hands"]
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda h, r: ("time_s,pelvis_deg,pelvis_y_m,trunk_deg,lumbar_deg", r),
+     "missing column(s) pelvis_z"),
+    (lambda h, r: (h.replace("pelvis_z_m", "pelvis_z_ft"), r), "has unknown unit 'ft'"),
+    (lambda h, r: (h + ",hand_y_m", [x + ",0.1" for x in r]), "has one hand column"),
+    (lambda h, r: (h, r[:3] + ["0.15,150,0,1,10,10"] + r[4:]), "pelvis"),
+    (lambda h, r: (h, r[:3] + ["0.15,x,0,1,10,10"] + r[4:]), "is not a number"),
+    (lambda h, r: (h, r[:3] + ["0.15,1,0,1,10"] + r[4:]), "has 5 cells, the header has 6"),
+])
+def test_bad_drive_files_say_what_is_wrong(tmp_path, edit, message):
+    head = "time_s,pelvis_deg,pelvis_y_m,pelvis_z_m,trunk_deg,lumbar_deg"
+    rows = [f"{0.05 * i:.2f},{i},0,1,{i},{i}" for i in range(20)]
+    head, rows = edit(head, rows)
+    (tmp_path / "d.csv").write_text("\n".join([head, *rows]) + "\n")
+    with pytest.raises(InputError) as err:
+        read_drive_file(tmp_path / "d.csv")
+    assert message in str(err.value)
+
+
+def _cli(capsys, *args):
+    code = cli_main(["cycle", *map(str, args)])
+    cap = capsys.readouterr()
+    return subprocess.CompletedProcess([], code, cap.out, cap.err)
+
+
+def test_cycle_command_writes_the_drive(capsys, tmp_path):
+    import json
+
+    res = _cli(capsys, LIFT, "--out", tmp_path / "drive.csv", "--json")
+    assert res.returncode == 0, res.stderr
+    summ = json.loads(res.stdout)
+    assert summ["frames"] == 181 and summ["synthetic"] is False
+    assert 55 < summ["range_deg"]["pelvis"][1] < 65
+    d = read_drive_file(tmp_path / "drive.csv")
+    assert d.sizes["time"] == 181 and "hand_y" in d
+
+
+def _without(labels, tmp_path):
+    """The lift without the markers ``labels``, as a C3D file."""
+    from .test_io_c3d import ezc3d_file
+
+    c = read_c3d(LIFT)
+    keep = [i for i, lab in enumerate(c.point_labels) if lab not in labels]
+    path = tmp_path / "bad.c3d"
+    ezc3d_file(path, rate=c.rate, points=c.points[:, keep].transpose(2, 1, 0),
+               point_labels=[c.point_labels[i] for i in keep])
+    return path
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda p: _without(("LPSI", "RPSI"), p), "pelvis: missing SACR (or LPSI+RPSI)"),
+    (lambda p: _without(("STRN",), p), "thorax: missing STRN"),
+    (lambda p: p / "x.txt", "a drive is made from a .c3d recording or OpenSim coordinates"),
+    (lambda p: _mot(p, {"pelvis_tilt": lambda t: t, "pelvis_tx": lambda t: t,
+                        "pelvis_ty": lambda t: t})[0], "has no lumbar coordinate"),
+    (lambda p: _mot(p, {"pelvis_tx": lambda t: t, "pelvis_ty": lambda t: t,
+                        "lumbar_extension": lambda t: t})[0], "has no column 'pelvis_tilt'"),
+])
+def test_bad_inputs_exit_2_with_one_line_and_no_output(capsys, tmp_path, make, message):
+    src = make(tmp_path)
+    if src.suffix == ".txt":
+        src.write_text("nothing\n")
+    out = tmp_path / "drive.csv"
+    res = _cli(capsys, src, "--out", out)
+    _one_line_error(res, message)
+    assert not out.exists() and not list(tmp_path.glob(".drive.*"))
