@@ -76,12 +76,26 @@ def _run_rest_lengths(args):
 def _args_muscle_forces(p):
     from ..config import DEFAULTS
 
-    p.add_argument("--subject", required=True, type=int, help="model subject 1-5 (Table 6.1)")
+    who = p.add_mutually_exclusive_group(required=True)
+    who.add_argument("--subject", type=int, help="model subject 1-5 (Table 6.1)")
+    who.add_argument("--mass-kg", type=float, default=None,
+                     help="a subject of its own: body mass, kg (with --height-m or "
+                          "--torso-length-m, and --angles); Table 6.1's proportions")
+    who.add_argument("--subject-file", default=None, metavar="SUBJECT_YAML",
+                     help="a subject of its own from a file: mass_kg, height_m (or "
+                          "torso_length_m), sex")
+    p.add_argument("--height-m", type=float, default=None, help="with --mass-kg: stature, m")
+    p.add_argument("--torso-length-m", type=float, default=None,
+                   help="with --mass-kg: measured torso length (C7 to the mid-hip joint "
+                        "centre), m, instead of one from the stature")
+    p.add_argument("--sex", choices=("male", "female"), default=None,
+                   help="with --mass-kg: de Leva's trunk-to-stature ratio (default male)")
     p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
                    help=f"solution scheme (default: params.yaml, {DEFAULTS.muscle_forces.scheme})")
     p.add_argument("--angles", default=None,
                    help="CSV of time, trunk and lumbar angle with units in the header "
-                        "(default: the subject's SYNTHETIC cycle)")
+                        "(default: the subject's SYNTHETIC cycle; needed for a subject of "
+                        "its own)")
     add_params(p, "model, muscle_forces")
     _add_profile_option(p)
     p.add_argument("--bound-set", choices=("appendix_b", "relaxed"), default=None,
@@ -96,14 +110,26 @@ def _args_muscle_forces(p):
                         "OpenSim Storage files (.sto, .mot) into DIR")
 
 
+def _model_subject(args):
+    """``--subject N``, or the Subject of ``--mass-kg``/``--height-m`` or ``--subject-file``."""
+    from ..stages.muscle_forces import model_subject
+
+    return model_subject(args.subject, mass_kg=args.mass_kg, height_m=args.height_m,
+                         torso_length_m=args.torso_length_m, sex=args.sex,
+                         subject_file=args.subject_file)
+
+
 def _run_muscle_forces(args):
     config = config_for(args, _MUSCLE_FIELDS)
     _single_threaded_blas()
     from ..stages.muscle_forces import muscle_forces
 
-    _, summ = muscle_forces(args.subject, config, angles=args.angles, out=args.out,
+    _, summ = muscle_forces(_model_subject(args), config, angles=args.angles, out=args.out,
                             summary=args.summary, sto=args.sto)
-    text = (f"subject {summ['subject']} ({summ['scheme']}, {summ['steps']} steps"
+    who = (f"subject {summ['subject']}" if "anthropometry" not in summ else
+           f"a subject of {summ['anthropometry']['total_mass_kg']:g} kg, torso "
+           f"{summ['anthropometry']['torso_length_m']:.3f} m")
+    text = (f"{who} ({summ['scheme']}, {summ['steps']} steps"
             f"{', SYNTHETIC kinematics' if summ['synthetic'] else ''}): max compression "
             f"{summ['max_compression_N']:.1f} N, max shear {summ['max_shear_N']:.1f} N, "
             f"EOM residual {summ['max_eom_residual']:.1e}, solved in "

@@ -23,7 +23,8 @@ from ..errors import InputError
 __all__ = [
     "BODIES", "DISCS", "DISC_STANDING_HEIGHT_M", "GRAVITY_M_S2", "SEMI_AXES_M",
     "Subject", "load_subjects", "subject", "SUBJECT_IDS", "TABLE_6_1", "DE_LEVA_1996",
-    "head_arms_mass", "combined_body", "with_head_arms",
+    "head_arms_mass", "combined_body", "with_head_arms", "CUSTOM_ID",
+    "DE_LEVA_TRUNK_STATURE_M", "table_proportions", "scaled_subject", "preset_id",
 ]
 
 #: Bodies, top to bottom, in the order of the dissertation's state vector
@@ -174,6 +175,96 @@ def subject(sid: int, path: str | Path = TABLE_6_1) -> Subject:
         known = ", ".join(str(k) for k in sorted(subjects))
         raise InputError(f"unknown subject {sid!r}; the model has subjects {known}",
                          source=str(path)) from None
+
+
+# ------------------------------------------------------ a subject from its anthropometry
+
+#: ``Subject.id`` of a subject made from its anthropometry (:func:`scaled_subject`), not one
+#: of Table 6.1's.
+CUSTOM_ID = 0
+
+#: de Leva (1996, *J Biomech* 29:1223–1230, Table 4; as transcribed by R. Gurchiek 2018):
+#: the trunk's length from the cervicale (C7) to the mid-hip joint centre and the stature of
+#: the reference body, m, by sex — the "trunk height" from which Table 6.1's lengths come.
+DE_LEVA_TRUNK_STATURE_M: dict[str, tuple[float, float]] = {
+    "male": (0.6033, 1.741), "female": (0.6148, 1.735)}
+
+#: Plausible body mass (kg) and stature (m) of an adult; outside them an input is taken for
+#: a unit error (project choice).
+_MASS_RANGE_KG = (30.0, 250.0)
+_HEIGHT_RANGE_M = (1.2, 2.3)
+
+
+def table_proportions(path: str | Path = TABLE_6_1) -> dict[str, float]:
+    """The proportions Table 6.1's subjects follow, as medians over its rows.
+
+    ``thorax_mass`` and ``lumbar_mass`` (fractions of body mass: 0.279 and 0.139 for every
+    subject to the table's rounding, the table's "masses from total body mass (Winter
+    2005)"), ``thorax_length`` and ``lumbar_length`` (fractions of the torso length: 0.535
+    and 0.306 for four of the five, subject 4 0.577 and 0.312) and ``vertebral_height``
+    (fraction of the lumbar length, 0.139–0.149)."""
+    path = Path(path)
+    lines = [ln for ln in path.read_text().splitlines() if ln and not ln.startswith("#")]
+    rows = [{k: float(v) for k, v in r.items() if k != "subject"} for r in csv.DictReader(lines)]
+
+    def median(num, den):
+        return float(np.median([r[num] / r[den] for r in rows]))
+
+    return {"thorax_mass": median("thorax_mass_kg", "total_mass_kg"),
+            "lumbar_mass": median("lumbar_mass_kg", "total_mass_kg"),
+            "thorax_length": median("thorax_length_cm", "torso_length_cm"),
+            "lumbar_length": median("lumbar_length_cm", "torso_length_cm"),
+            "vertebral_height": median("vertebral_height_cm", "lumbar_length_cm")}
+
+
+def scaled_subject(mass_kg: float, height_m: float | None = None, *,
+                   torso_length_m: float | None = None, sex: str = "male",
+                   path: str | Path = TABLE_6_1) -> Subject:
+    """A model subject from body mass and stature (or a measured torso length), scaled by
+    the rules Table 6.1's subjects follow (:func:`table_proportions`).
+
+    The torso length (C7 to the mid-hip joint centre) is the measured one where given, else
+    the stature times de Leva's trunk-to-stature ratio for the sex
+    (:data:`DE_LEVA_TRUNK_STATURE_M`: 0.3465 male, 0.3543 female); the thorax, lumbar and
+    vertebral lengths and the two masses follow from it and the body mass by the table's
+    proportions; inertias, disc heights and the muscles' geometry then follow as for a
+    Table 6.1 subject (eq. 5.17, :func:`subject`, :mod:`.muscles`). The result has
+    ``id`` :data:`CUSTOM_ID`.
+    """
+    if sex not in DE_LEVA_TRUNK_STATURE_M:
+        raise InputError(f"sex must be male or female, got {sex!r}")
+    lo, hi = _MASS_RANGE_KG
+    if not (isinstance(mass_kg, (int, float)) and lo <= mass_kg <= hi):
+        raise InputError(f"body mass must be {lo:g}-{hi:g} kg, got {mass_kg!r}")
+    if torso_length_m is None:
+        lo, hi = _HEIGHT_RANGE_M
+        if height_m is None:
+            raise InputError("a subject's anthropometry needs its height (m) or its torso "
+                             "length (m, C7 to the mid-hip joint centre)")
+        if not (isinstance(height_m, (int, float)) and lo <= height_m <= hi):
+            raise InputError(f"height must be {lo:g}-{hi:g} m, got {height_m!r}")
+        trunk, stature = DE_LEVA_TRUNK_STATURE_M[sex]
+        torso_length_m = float(height_m) * trunk / stature
+    elif not (isinstance(torso_length_m, (int, float)) and 0.3 <= torso_length_m <= 0.9):
+        raise InputError(f"torso length must be 0.3-0.9 m, got {torso_length_m!r}")
+    r = table_proportions(path)
+    torso_cm = 100.0 * float(torso_length_m)
+    lumbar_cm = r["lumbar_length"] * torso_cm
+    row = {"subject": str(CUSTOM_ID), "total_mass_kg": str(float(mass_kg)),
+           "thorax_mass_kg": str(r["thorax_mass"] * mass_kg),
+           "lumbar_mass_kg": str(r["lumbar_mass"] * mass_kg), "torso_length_cm": str(torso_cm),
+           "thorax_length_cm": str(r["thorax_length"] * torso_cm),
+           "lumbar_length_cm": str(lumbar_cm),
+           "vertebral_height_cm": str(r["vertebral_height"] * lumbar_cm)}
+    return _subject_from_row(row, "anthropometry")
+
+
+def preset_id(s: "int | Subject") -> int | None:
+    """The Table 6.1 number of a subject given by number (not checked here) or as a
+    :class:`Subject`; None for a Subject made from its anthropometry."""
+    if isinstance(s, Subject):
+        return None if s.id == CUSTOM_ID else s.id
+    return int(s)
 
 
 # ----------------------------------------------------------------- head and arms (option)

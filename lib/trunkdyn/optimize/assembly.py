@@ -22,30 +22,52 @@ import numpy as np
 
 from ..config import DEFAULTS, Config, Model, MuscleForces
 
-__all__ = ["cycle_kinematics", "setup_for", "strength_setup", "problem_for", "bound_caps",
+__all__ = ["cycle_kinematics", "rest_posture", "setup_for", "strength_setup", "problem_for", "bound_caps",
            "passive_balance"]
 
 
-def cycle_kinematics(subject: int, n_steps: int = DEFAULTS.muscle_forces.n_steps, angles=None):
-    """The per-step kinematics of a subject: from an angle file, or its SYNTHETIC cycle."""
-    from ..model import anthropometry as an
+def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, angles=None):
+    """The per-step kinematics of a subject (a Table 6.1 number or a
+    :class:`~trunkdyn.model.anthropometry.Subject`): from an angle file, or a Table 6.1
+    subject's SYNTHETIC cycle."""
+    from ..errors import InputError
     from ..io.angles import read_angle_file
+    from ..model import anthropometry as an
     from ..model import motion
     from ..synth.cycles import synthetic_cycle
 
-    an.subject(subject)                                  # unknown subject → InputError
-    ds = synthetic_cycle(subject) if angles is None else read_angle_file(angles)
+    sid = an.preset_id(subject)
+    if sid is None and angles is None:
+        raise InputError("a subject given by its anthropometry has no SYNTHETIC cycle of its "
+                         "own; give its measured angles (an angle file, --angles)")
+    if sid is not None:
+        an.subject(sid)                                  # unknown subject → InputError
+    ds = synthetic_cycle(sid) if angles is None else read_angle_file(angles)
     kin = motion.resample_cycle(ds, n_steps=n_steps)
     kin.attrs["synthetic"] = int(ds.attrs.get("synthetic", 0))
     return kin
 
 
-def setup_for(subject: int, model: Model = DEFAULTS.model, kin=None, *, cache: bool = True):
-    """Model setup of a subject: disc rest lengths at the chosen posture, muscles; with the
-    fields of ``model.profile`` (:meth:`trunkdyn.config.Model.resolved`).
+def rest_posture(subject, model: Model = DEFAULTS.model) -> str:
+    """The disc springs' rest posture of a subject: ``model.rest_posture`` of a Table 6.1
+    subject; for one given by its anthropometry the cycle's start, the posture of four of
+    the five (with upright rest lengths two of them cannot be solved: docs/decisions.md,
+    "Disc rest posture per subject")."""
+    from ..model import anthropometry as an
 
-    A pure function of the subject's row of Table 6.1, ``model``, the kinematics' rotations
-    (the rest posture may be the cycle's), MyoTorso's files and the package's model code,
+    sid = an.preset_id(subject)
+    return "cycle_start" if sid is None else model.rest_posture[sid - 1]
+
+
+def setup_for(subject, model: Model = DEFAULTS.model, kin=None, *, cache: bool = True):
+    """Model setup of a subject (a Table 6.1 number or a
+    :class:`~trunkdyn.model.anthropometry.Subject`): disc rest lengths at the chosen posture
+    (:func:`rest_posture`), muscles; with the fields of ``model.profile``
+    (:meth:`trunkdyn.config.Model.resolved`).
+
+    A pure function of the subject's row of Table 6.1 (or its numbers), ``model``, the
+    kinematics' rotations (the rest posture may be the cycle's), MyoTorso's files and the
+    package's model code,
     so it is kept in the machine's cache under a key of exactly those
     (:func:`trunkdyn.runtime.cache.cached_pickle`; ``cache=False`` always computes it)."""
     from importlib.metadata import version
@@ -58,8 +80,9 @@ def setup_for(subject: int, model: Model = DEFAULTS.model, kin=None, *, cache: b
     from ..model import anthropometry as an
 
     model = model.resolved()
-    subject = an.subject(subject).id                      # unknown subject → InputError
-    posture = model.rest_posture[subject - 1]
+    if not isinstance(subject, an.Subject):
+        subject = an.subject(subject).id                  # unknown subject → InputError
+    posture = rest_posture(subject, model)
     if posture != "upright" and kin is None:
         raise InputError(f"the {posture} rest posture needs the kinematics")
     theta = None if kin is None else np.asarray(kin["theta"].values, float)
@@ -70,24 +93,25 @@ def setup_for(subject: int, model: Model = DEFAULTS.model, kin=None, *, cache: b
     if not cache:
         return build()
     versions = {lib: version(lib) for lib in ("numpy", "scipy", "sympy", "mujoco", "myo-sim")}
-    versions["inputs"] = repr((int(subject), model.model_dump_json(),
+    who = int(subject) if isinstance(subject, int) else repr(subject.as_dict())
+    versions["inputs"] = repr((who, model.model_dump_json(),
                                None if theta is None else theta.tobytes().hex()))
     return cached_pickle("setup", build, [*problem_key_sources(), TABLE_6_1], versions)
 
 
-def _setup(subject: int, model: Model, theta):
-    """:func:`setup_for`'s computation (``model`` resolved, ``theta`` the rotations or
-    None)."""
+def _setup(subject, model: Model, theta):
+    """:func:`setup_for`'s computation (``subject`` a Table 6.1 number or a Subject,
+    ``model`` resolved, ``theta`` the rotations or None)."""
     from ..model import anthropometry as an
     from ..model import geometry as geo
     from ..model.muscles import myotorso_muscles
     from ..model.statics import rest_lengths
     from .formulation import make_setup
 
-    s = an.subject(subject)
+    s = subject if isinstance(subject, an.Subject) else an.subject(subject)
     if model.head_arms:                                   # option: de Leva (1996)
         s = an.with_head_arms(s)
-    posture = model.rest_posture[s.id - 1]
+    posture = rest_posture(s, model)
     q0 = geo.standing_q(s.disc_height)
     if posture != "upright":
         # cycle_start: the cycle closes where it starts; mean: the cycle's mean posture

@@ -8,6 +8,7 @@ solve from :mod:`trunkdyn.optimize.schemes`, the summary from
 
 from __future__ import annotations
 
+import json
 import time
 import tracemalloc
 
@@ -17,12 +18,57 @@ from ..runtime.log import get_logger
 
 _log = get_logger(__name__)
 
-__all__ = ["muscle_forces"]
+__all__ = ["muscle_forces", "anthropometry_of", "model_subject"]
 
 
-def muscle_forces(subject: int, config: Config = DEFAULTS, *, angles=None,
+def model_subject(subject: int | None = None, *, mass_kg=None, height_m=None,
+                  torso_length_m=None, sex=None, subject_file=None):
+    """The subject a command names: a Table 6.1 number, or a
+    :class:`~trunkdyn.model.anthropometry.Subject` from body mass with stature or torso
+    length (:func:`~trunkdyn.model.anthropometry.scaled_subject`) or from a subject file
+    (:mod:`trunkdyn.io.subject_file`). Mixed or missing descriptions are an
+    :class:`~trunkdyn.errors.InputError`."""
+    from ..errors import InputError
+    from ..model.anthropometry import scaled_subject
+
+    own = {"height_m": height_m, "torso_length_m": torso_length_m, "sex": sex}
+    given = [f"--{k.replace('_', '-')}" for k, v in own.items() if v is not None]
+    if subject is not None:
+        if given or mass_kg is not None or subject_file is not None:
+            raise InputError(f"{', '.join(given) or '--mass-kg/--subject-file'}: for a "
+                             "subject of its own (--mass-kg or --subject-file), not --subject")
+        return subject
+    if subject_file is not None:
+        from ..io.subject_file import read_subject_file
+
+        if given or mass_kg is not None:
+            raise InputError("--subject-file gives the anthropometry; leave out --mass-kg, "
+                             "--height-m, --torso-length-m and --sex")
+        return scaled_subject(**read_subject_file(subject_file))
+    if mass_kg is None:
+        raise InputError("name a subject: --subject N (Table 6.1), --mass-kg with --height-m "
+                         "(or --torso-length-m), or --subject-file")
+    return scaled_subject(mass_kg, height_m, torso_length_m=torso_length_m, sex=sex or "male")
+
+
+def anthropometry_of(s) -> dict | None:
+    """Body mass (kg), torso length (m) and the six bodies' masses (kg) and heights (m) of a
+    subject made from its anthropometry; None for a Table 6.1 subject."""
+    from ..model.anthropometry import preset_id
+
+    if preset_id(s) is not None:
+        return None
+    d = s.as_dict()
+    return {"total_mass_kg": float(s.total_mass_kg), "torso_length_m": float(s.torso_length_m),
+            "mass_kg": d["mass_kg"], "height_m": d["height_m"]}
+
+
+def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None,
                   measure_memory: bool = False, out=None, summary=None, sto=None):
-    """Solve one subject's cycle by ``config.muscle_forces.scheme``; returns (Dataset,
+    """Solve one subject's cycle by ``config.muscle_forces.scheme``: a Table 6.1 subject by
+    number, or a :class:`~trunkdyn.model.anthropometry.Subject` made from its anthropometry
+    (:func:`~trunkdyn.model.anthropometry.scaled_subject`, with its measured ``angles``;
+    its Dataset and summary carry ``anthropometry``). Returns (Dataset,
     summary dict), the summary with the machine's timings (:data:`~trunkdyn.optimize.
     results.TIMING_KEYS`). The Dataset goes to ``out`` (netCDF) and the summary without
     its timings to ``summary`` (JSON, the same for the same inputs), each atomically,
@@ -52,16 +98,21 @@ def muscle_forces(subject: int, config: Config = DEFAULTS, *, angles=None,
         sol = sc.solve_simultaneous(problem, kin)
     solve_s = time.perf_counter() - t0
     ds = sc.to_dataset(problem, sol, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
-    ds.attrs["rest_posture"] = config.model.rest_posture[subject - 1]
+    ds.attrs["rest_posture"] = assembly.rest_posture(subject, config.model)
+    custom = anthropometry_of(setup.subject)
+    if custom is not None:
+        ds.attrs["anthropometry"] = json.dumps(custom)
     peak = None
     if measure_memory:
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-    _log.debug("subject %d: %d steps by the %s scheme, problem built in %.2f s, solved in "
-               "%.2f s (%s)", subject, ds.sizes["time"], mf.scheme, build_s, solve_s,
+    _log.debug("subject %s: %d steps by the %s scheme, problem built in %.2f s, solved in "
+               "%.2f s (%s)", setup.subject.id, ds.sizes["time"], mf.scheme, build_s, solve_s,
                ds.attrs["ipopt_status"])
     summ = results.summary(ds, failed_steps=[], peak_python_bytes=peak,
                            timings={"solve_time_s": solve_s, "build_time_s": build_s})
+    if custom is not None:
+        summ["anthropometry"] = custom
     if sto is not None:
         from ..io.opensim import write_cycle
 
