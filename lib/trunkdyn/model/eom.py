@@ -31,7 +31,8 @@ from . import discs as dk
 from . import geometry as geo
 from .anthropometry import GRAVITY_M_S2, Subject
 
-__all__ = ["Derivation", "derive", "numeric", "TrunkModel", "PARAM_NAMES"]
+__all__ = ["Derivation", "derive", "numeric", "TrunkModel", "PARAM_NAMES", "BASE_NAMES",
+           "FIXED_BASE"]
 
 N = geo.N_DOF
 NB = geo.N_BODIES
@@ -42,6 +43,16 @@ PARAM_NAMES: tuple[str, ...] = tuple(
     + [f"I{i}" for i in range(NB)] + ["g"]
     + [f"{r}{i}" for i in range(NB) for r in ("lxr", "lyr", "thr")]
     + ["k_shear", "k_axial", "k_rot", "c_shear", "c_axial", "c_rot"])
+
+
+#: The prescribed motion of the pelvis, the model's base, at an instant (order of the base
+#: vector): its forward tilt φ from the model's upright pelvis (rad), φ̇ (rad/s), φ̈
+#: (rad/s²), and the lab acceleration of its origin forwards and upwards in the sagittal
+#: plane (m/s²).
+BASE_NAMES: tuple[str, ...] = ("phi", "phi_d", "phi_dd", "base_ay", "base_az")
+
+#: The base vector of a pelvis fixed in space (the dissertation's model).
+FIXED_BASE = np.zeros(len(BASE_NAMES))
 
 
 @dataclass
@@ -59,6 +70,8 @@ class Derivation:
     mass_matrix: object     # M(q) = ∂E/∂q̈ (sympy Matrix)
     bias: list              # E at q̈ = 0
     extra: dict = field(default_factory=dict)
+    base: list = field(default_factory=list)         # symbols of BASE_NAMES
+    base_terms: list = field(default_factory=list)   # what a moving pelvis adds to E
 
 
 #: The source files the derivation is a function of (its cache key, with sympy's version).
@@ -138,10 +151,44 @@ def _derive() -> Derivation:
                       for d in range(NB) for c in range(3) if ddefs[d][c][i] != 0)
         bias.append(inertial + gravity + elastic)
         residual.append(sum(mass[i, k] * qdd[k] for k in range(N)) + bias[i])  # eq. 5.12
+    base = [sp.Symbol(name, real=True) for name in BASE_NAMES]
     return Derivation(q=q, qd=qd, qdd=qdd, params=[p[k] for k in PARAM_NAMES],
                       kinetic=kinetic, potential=potential, dissipation=dissipation,
                       residual=residual, mass_matrix=mass, bias=bias,
-                      extra={"com": com, "deformations": defs})
+                      extra={"com": com, "deformations": defs}, base=base,
+                      base_terms=_base_terms(base, com, vel, jac, m, inertia, p["g"], sp))
+
+
+def _base_terms(base, com, vel, jac, m, inertia, g, ops) -> list:
+    """What a prescribed motion of the pelvis adds to E_i (eq. 5.12 in the moving frame).
+
+    The equations stay in the pelvis frame, which turns by φ(t) (R(φ) as a body's, so its
+    up axis is (sin φ, cos φ) in the lab) and whose origin P(t) accelerates. A centre of
+    mass at G in that frame accelerates in the lab as R(φ)[G̈ + φ̈ J G − φ̇² G + 2φ̇ J Ġ] + P̈
+    with J(y, z) = (z, −y) (J = Rᵀ dR/dφ), and a body's absolute angle is φ + θ. Lagrange's
+    equations of the lab-frame energies then read E_i + Σ_b m_b f_b·∂G_b/∂q_i + I_b φ̈ δ_iθb
+    = Q_i with f_b = Δa + φ̈ J G_b − φ̇² G_b + 2φ̇ J Ġ_b, where Δa = Rᵀ(P̈ + g e_z) − g e_z is the
+    change of the apparent gravity in the pelvis frame (Greenwood 1988, *Principles of
+    Dynamics*, §7: the fictitious forces of a rotating, accelerating frame). With the base
+    at rest every term is zero. ``ops`` supplies ``sin`` and ``cos``.
+    """
+    phi, w, wd, ay, az = base
+    c, s = ops.cos(phi), ops.sin(phi)
+    day = c * ay - s * (az + g)
+    daz = s * ay + c * (az + g) - g
+    out = []
+    for i in range(N):
+        e = 0
+        for b in range(NB):
+            gy, gz = com[b]
+            vy, vz = vel[b]
+            fy = day + wd * gz - w ** 2 * gy + 2 * w * vz
+            fz = daz - wd * gy - w ** 2 * gz - 2 * w * vy
+            e = e + m[b] * (fy * jac[b][i][0] + fz * jac[b][i][1])
+        if i % 3 == 0:
+            e = e + inertia[i // 3] * wd
+        out.append(e)
+    return out
 
 
 #: The NumPy functions of :func:`numeric`: name → (arguments, expression) of the derivation.
@@ -152,6 +199,7 @@ _FUNCTIONS = {
     "kinetic": lambda d: ((d.q, d.qd, d.params), d.kinetic),
     "potential": lambda d: ((d.q, d.params), d.potential),
     "dissipation": lambda d: ((d.q, d.qd, d.params), d.dissipation),
+    "base": lambda d: ((d.q, d.qd, d.base, d.params), d.base_terms),
 }
 
 
@@ -181,7 +229,8 @@ class _Functions(Mapping):
 
 def numeric() -> Mapping:
     """NumPy functions of (q, qd, qdd, params) compiled from :func:`derive` (with CSE):
-    ``residual``, ``bias``, ``mass``, ``kinetic``, ``potential``, ``dissipation``."""
+    ``residual``, ``bias``, ``mass``, ``kinetic``, ``potential``, ``dissipation``, and
+    ``base`` of (q, qd, base, params): the terms a moving pelvis adds to the residual."""
     return _Functions()
 
 
@@ -226,9 +275,18 @@ class TrunkModel:
         self.params = parameter_vector(self.subject, self.rest, self.props, self.gravity)
         self._f = numeric()
 
-    def residual(self, q, qd, qdd) -> np.ndarray:
-        """E(q, q̇, q̈) of eq. 5.12 without the muscle forces, shape (18,)."""
-        return np.asarray(self._f["residual"](q, qd, qdd, self.params), dtype=float)
+    def residual(self, q, qd, qdd, base=None) -> np.ndarray:
+        """E(q, q̇, q̈) of eq. 5.12 without the muscle forces, shape (18,); with ``base``
+        (:data:`BASE_NAMES`) on a pelvis moving so (:func:`_base_terms`)."""
+        out = np.asarray(self._f["residual"](q, qd, qdd, self.params), dtype=float)
+        if base is not None:
+            out = out + self.base_terms(q, qd, base)
+        return out
+
+    def base_terms(self, q, qd, base) -> np.ndarray:
+        """What the pelvis's motion ``base`` (:data:`BASE_NAMES`) adds to the residual."""
+        return np.asarray(self._f["base"](q, qd, np.asarray(base, float), self.params),
+                          dtype=float)
 
     def mass_matrix(self, q) -> np.ndarray:
         return np.asarray(self._f["mass"](q, self.params), dtype=float)

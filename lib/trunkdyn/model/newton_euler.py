@@ -48,7 +48,7 @@ def _moving(th, thd, thdd, u, ud, udd):
 def body_accelerations(q, qd, qdd, heights, com):
     """Origins, top end-plate centres and centres of mass with their accelerations.
 
-    Returns a dict of arrays (6, 2): ``origin``, ``top``, ``com``, ``com_acc``.
+    Returns a dict of arrays (6, 2): ``origin``, ``top``, ``com``, ``com_vel``, ``com_acc``.
     """
     th = [q[geo.theta_index(i)] for i in range(NB)]
     thd = [qd[geo.theta_index(i)] for i in range(NB)]
@@ -65,12 +65,13 @@ def body_accelerations(q, qd, qdd, heights, com):
         udd = (qdd[geo.y_index(i)], qdd[geo.z_index(i)])
         p, v, a = _moving(th[b], thd[b], thdd[b], u, ud, udd)
         o[i], ov[i], oa[i] = o[b] + p, ov[b] + v, oa[b] + a
-    g = np.zeros((NB, 2)); ga = np.zeros((NB, 2)); top = np.zeros((NB, 2))
+    g = np.zeros((NB, 2)); gv = np.zeros((NB, 2)); ga = np.zeros((NB, 2))
+    top = np.zeros((NB, 2))
     for i in range(NB):
-        p, _, a = _moving(th[i], thd[i], thdd[i], (0.0, com[i]), (0.0, 0.0), (0.0, 0.0))
-        g[i], ga[i] = o[i] + p, oa[i] + a
+        p, v, a = _moving(th[i], thd[i], thdd[i], (0.0, com[i]), (0.0, 0.0), (0.0, 0.0))
+        g[i], gv[i], ga[i] = o[i] + p, ov[i] + v, oa[i] + a
         top[i] = o[i] + _rot(th[i], (0.0, heights[i]))
-    return {"origin": o, "top": top, "com": g, "com_acc": ga}
+    return {"origin": o, "top": top, "com": g, "com_vel": gv, "com_acc": ga}
 
 
 def disc_wrenches(q, qd, rest, props: dk.DiscProperties = dk.DISC_PROPERTIES):
@@ -119,20 +120,43 @@ def body_jacobian(q, heights, com) -> np.ndarray:
     return jac
 
 
+def _lab_accelerations(k, qd, base, gravity):
+    """Centres of mass' accelerations in the lab minus gravity, turned into the pelvis
+    frame, and the bodies' angular accelerations' base part, for a pelvis moving by
+    ``base`` (φ, φ̇, φ̈, lab acceleration of its origin): a = Rᵀ(P̈ + d²/dt² R(φ)G) − Rᵀ g."""
+    phi, w, wd, ay, az = (float(v) for v in base)
+    vel = k["com_vel"]
+    out = np.zeros((NB, 2))
+    for b in range(NB):
+        _, _, rel = _moving(phi, w, wd, k["com"][b], vel[b], k["com_acc"][b])
+        lab = rel + np.array([ay, az + gravity])           # P̈ − g, g = (0, −gravity)
+        out[b] = _rot(-phi, lab)                            # Rᵀ = R(−φ)
+    return out, wd
+
+
 def newton_euler_residual(subject: Subject, rest, q, qd, qdd, muscle_nodes=(),
                           props: dk.DiscProperties = dk.DISC_PROPERTIES,
-                          gravity: float = GRAVITY_M_S2) -> np.ndarray:
+                          gravity: float = GRAVITY_M_S2, base=None) -> np.ndarray:
     """Jᵀ·(m a_G − ΣF, I θ̈ − Στ) per body: comparable with E(q, q̇, q̈) − Q (eq. 5.12).
 
     ``muscle_nodes`` is an iterable of (body index, global point (y, z), force (y, z)) for
-    every muscle node (eq. 5.11); pelvis nodes (body 6) are ignored.
+    every muscle node (eq. 5.11); pelvis nodes (body 6) are ignored. With ``base`` (the
+    pelvis's motion, :data:`~.eom.BASE_NAMES`) the bodies' accelerations are taken in the
+    lab (:func:`_moving` of the pelvis's rotation, plus its origin's acceleration) and the
+    equations turned into the pelvis frame, where the loads are: comparable with the
+    Lagrange residual with its base terms.
     """
     q, qd, qdd = (np.asarray(v, float) for v in (q, qd, qdd))
     h, com = subject.height, subject.com
     k = body_accelerations(q, qd, qdd, h, com)
     force = np.zeros((NB, 2))
     torque = np.zeros(NB)
-    force[:, 1] -= subject.mass * gravity
+    spin = 0.0
+    if base is None:
+        force[:, 1] -= subject.mass * gravity
+        acc = k["com_acc"]
+    else:
+        acc, spin = _lab_accelerations(k, qd, base, gravity)
     for j, (f_up, tau_up, tau_low) in enumerate(disc_wrenches(q, qd, rest, props)):
         force[j] += f_up
         torque[j] += tau_up + _moment(k["origin"][j] - k["com"][j], f_up)
@@ -147,8 +171,8 @@ def newton_euler_residual(subject: Subject, rest, q, qd, qdd, muscle_nodes=(),
         torque[body] += _moment(np.asarray(p) - k["com"][body], np.asarray(f))
     body_eq = np.zeros(3 * NB)
     for b in range(NB):
-        body_eq[3 * b:3 * b + 2] = subject.mass[b] * k["com_acc"][b] - force[b]
-        body_eq[3 * b + 2] = subject.inertia[b] * qdd[geo.theta_index(b)] - torque[b]
+        body_eq[3 * b:3 * b + 2] = subject.mass[b] * acc[b] - force[b]
+        body_eq[3 * b + 2] = subject.inertia[b] * (qdd[geo.theta_index(b)] + spin) - torque[b]
     return body_jacobian(q, h, com).T @ body_eq
 
 
