@@ -104,3 +104,69 @@ def test_the_base_terms_are_the_lab_accelerations_by_finite_differences(model):
     got = model.base_terms(q, qd, [phi, w_, wd, ay, az])
     np.testing.assert_allclose(got, expected, atol=1e-6 * np.abs(expected).max())
     assert np.abs(expected).max() > 1.0
+
+
+def _open_cycle(a_up: float, n_steps: int = 12):
+    """Subject 1's SYNTHETIC angles as an open movement: (kinematics on a fixed pelvis,
+    kinematics on a pelvis accelerating upwards at ``a_up`` m/s², not turning)."""
+    from trunkdyn.io.drive import drive_dataset
+    from trunkdyn.model import motion
+    from trunkdyn.synth.cycles import synthetic_cycle
+
+    ds = synthetic_cycle(1)
+    ds.attrs["periodic"] = 0
+    t = ds["time"].values - ds["time"].values[0]
+    drive = drive_dataset(ds["time"].values, pelvis_rad=0 * t, pelvis_y_m=0 * t,
+                          pelvis_z_m=1.0 + 0.5 * a_up * t ** 2,
+                          trunk_rad=ds["trunk_angle"].values,
+                          lumbar_rad=ds["lumbar_angle"].values, synthetic=1)
+    return motion.resample_cycle(ds, n_steps, periodic=False), motion.resample_drive(drive,
+                                                                                    n_steps)
+
+
+def test_a_cycle_on_a_pelvis_accelerating_upwards_solves_as_under_stronger_gravity():
+    """The whole optimisation on a moving pelvis (the base terms in the Pyomo model, its
+    parameters through CasADi, the results' Newton–Euler check with the base) against the
+    fixed pelvis under gravity g + a: the same optimum, translations and disc loads."""
+    import dataclasses
+
+    from trunkdyn.config import DEFAULTS
+    from trunkdyn.optimize import assembly, schemes as sc
+
+    a = 3.0
+    fixed_kin, moving_kin = _open_cycle(a)
+    np.testing.assert_allclose(moving_kin["base"].values[:, 4], a, rtol=1e-9)
+    np.testing.assert_array_equal(moving_kin["theta"].values, fixed_kin["theta"].values)
+    mf = DEFAULTS.muscle_forces
+    setup = assembly.setup_for(1, DEFAULTS.model, fixed_kin)
+    heavier = dataclasses.replace(setup, gravity=setup.gravity + a)
+    moving = assembly.problem_for(setup, moving_kin, mf)
+    fixed = assembly.problem_for(heavier, fixed_kin, mf)
+    assert "base" in moving.pos and "base" not in fixed.pos
+    sol_m = sc.solve_simultaneous(moving, moving_kin)
+    sol_f = sc.solve_simultaneous(fixed, fixed_kin)
+    assert sol_m.objective == pytest.approx(sol_f.objective, rel=1e-6)
+    ds_m = sc.to_dataset(moving, sol_m, moving_kin, synthetic=True)
+    ds_f = sc.to_dataset(fixed, sol_f, fixed_kin, synthetic=True)
+    assert ds_m.attrs["max_eom_residual"] < 1e-6 and ds_m.attrs["moving_pelvis"] == 1
+    np.testing.assert_allclose(ds_m["s1_disc_compression_N"], ds_f["s1_disc_compression_N"],
+                               rtol=1e-4, atol=0.05)
+    # and the acceleration matters: on a pelvis at rest the same posture costs less
+    plain = sc.solve_simultaneous(assembly.problem_for(setup, fixed_kin, mf), fixed_kin)
+    assert plain.objective < 0.95 * sol_m.objective
+
+
+def test_a_moving_pelvis_needs_its_motion_and_a_fixed_one_refuses_it():
+    from trunkdyn.config import DEFAULTS
+    from trunkdyn.errors import ComputeError
+    from trunkdyn.optimize import assembly, starts
+
+    fixed_kin, moving_kin = _open_cycle(1.0, 4)
+    setup = assembly.setup_for(1, DEFAULTS.model, fixed_kin)
+    moving = assembly.problem_for(setup, moving_kin, DEFAULTS.muscle_forces)
+    th, thd, thdd = starts.kinematics_arrays(fixed_kin)
+    with pytest.raises(ComputeError, match="needs the pelvis's motion"):
+        starts.step_params(moving, th[0], thd[0], thdd[0])
+    fixed = assembly.problem_for(setup, fixed_kin, DEFAULTS.muscle_forces)
+    with pytest.raises(ComputeError, match="for a problem on a fixed pelvis"):
+        starts.step_params(fixed, th[0], thd[0], thdd[0], base=eom.FIXED_BASE)

@@ -253,3 +253,34 @@ def test_bad_inputs_exit_2_with_one_line_and_no_output(capsys, tmp_path, make, m
     res = _cli(capsys, src, "--out", out)
     _one_line_error(res, message)
     assert not out.exists() and not list(tmp_path.glob(".drive.*"))
+
+
+def test_the_lift_through_the_model_on_its_moving_pelvis(capsys, tmp_path):
+    """`trunkdyn cycle` then `trunkdyn muscle-forces --drive` for the lift's subject (81.7
+    kg, 1.73 m), nine steps: solved on the moving pelvis, the equations of motion closed by
+    the independent Newton–Euler check with the pelvis's motion (module
+    tests/test_base_motion.py has the physics), the tilt of the drive reported."""
+    import json
+
+    drive = tmp_path / "drive.csv"
+    assert _cli(capsys, LIFT, "--out", drive).returncode == 0
+    code = cli_main(["muscle-forces", "--mass-kg", "81.7", "--height-m", "1.73", "--drive",
+                     str(drive), "--steps", "9", "--json"])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    summ = json.loads(cap.out)
+    assert summ["moving_pelvis"] is True and summ["synthetic"] is False
+    assert summ["ipopt_status"] == "Solve_Succeeded" and summ["max_eom_residual"] < 1e-6
+    assert 55 < summ["pelvis_tilt_range_deg"][1] < 65
+    # the extensors carry the bent trunk (no hand load, head and arms in this model yet)
+    assert summ["max_activation"]["ES"] > 0.2 and summ["max_compression_N"] > 1000
+
+
+def test_a_drive_and_an_angle_file_together_are_refused(capsys, tmp_path):
+    drive = tmp_path / "drive.csv"
+    assert _cli(capsys, LIFT, "--out", drive).returncode == 0
+    code = cli_main(["muscle-forces", "--subject", "1", "--drive", str(drive), "--angles",
+                     str(drive)])
+    cap = capsys.readouterr()
+    _one_line_error(subprocess.CompletedProcess([], code, cap.out, cap.err),
+                    "as an angle file or as a drive, not both")

@@ -96,6 +96,9 @@ def _args_muscle_forces(p):
                    help="CSV of time, trunk and lumbar angle with units in the header "
                         "(default: the subject's SYNTHETIC cycle; needed for a subject of "
                         "its own)")
+    p.add_argument("--drive", default=None, metavar="DRIVE_CSV",
+                   help="a movement on a moving pelvis: a drive file of trunkdyn cycle "
+                        "(pelvis tilt and position, trunk and lumbar angles)")
     add_params(p, "model, muscle_forces")
     _add_profile_option(p)
     p.add_argument("--bound-set", choices=("appendix_b", "relaxed"), default=None,
@@ -124,8 +127,8 @@ def _run_muscle_forces(args):
     _single_threaded_blas()
     from ..stages.muscle_forces import muscle_forces
 
-    _, summ = muscle_forces(_model_subject(args), config, angles=args.angles, out=args.out,
-                            summary=args.summary, sto=args.sto)
+    _, summ = muscle_forces(_model_subject(args), config, angles=args.angles,
+                            drive=args.drive, out=args.out, summary=args.summary, sto=args.sto)
     who = (f"subject {summ['subject']}" if "anthropometry" not in summ else
            f"a subject of {summ['anthropometry']['total_mass_kg']:g} kg, torso "
            f"{summ['anthropometry']['torso_length_m']:.3f} m")

@@ -266,3 +266,40 @@ def resample_cycle(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
                 "body": ("body", list(BODIES))},
         attrs=attrs,
     )
+
+
+def resample_drive(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps, *,
+                   method: str = "spline") -> xr.Dataset:
+    """The kinematics of a movement on a moving pelvis at the optimiser's steps.
+
+    :func:`resample_cycle` of the drive's trunk and lumbar angles (an open record: a
+    movement, not a closed cycle), with the pelvis's motion at the same steps as the
+    variable ``base`` (dimension ``pelvis_dof``, :data:`trunkdyn.model.eom.BASE_NAMES`):
+    its tilt φ, φ̇, φ̈ and the lab acceleration of the lumbar joint centre forwards and
+    upwards, from not-a-knot cubic splines through the drive's ``pelvis_angle``,
+    ``pelvis_y`` and ``pelvis_z`` (differentiated analytically, as the angles are).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A drive (:func:`trunkdyn.io.drive.read_drive_file`, :mod:`trunkdyn.drive`).
+    n_steps : int
+        Steps over the movement.
+    method : {"spline", "finite_difference"}
+        For the angles, as :func:`resample_cycle`.
+    """
+    from .eom import BASE_NAMES
+
+    kin = resample_cycle(ds, n_steps, periodic=False, method=method)
+    t = np.asarray(ds["time"].values, float)
+    times = kin["time"].values
+    phi = CubicSpline(t, np.asarray(ds["pelvis_angle"].values, float))
+    pos = CubicSpline(t, np.stack([ds["pelvis_y"].values, ds["pelvis_z"].values], -1), axis=0)
+    base = np.column_stack([phi(times), phi(times, 1), phi(times, 2), pos(times, 2)])
+    kin["base"] = (("time", "pelvis_dof"), base,
+                   {"long_name": "pelvis: forward tilt (rad), its rate (rad/s) and "
+                                 "acceleration (rad/s^2), the lumbar joint centre's lab "
+                                 "acceleration forwards and upwards (m/s^2)"})
+    kin = kin.assign_coords(pelvis_dof=list(BASE_NAMES))
+    kin.attrs["moving_pelvis"] = 1
+    return kin

@@ -71,7 +71,7 @@ def s1_frame(theta_l5, sacral_slope_rad: float = 0.0) -> tuple[np.ndarray, np.nd
 
 
 def s1_loads(theta_l5, muscle_force_on_trunk, trunk_weight_N: float,
-             sacral_slope_rad: float = 0.0) -> tuple:
+             sacral_slope_rad: float = 0.0, pelvis_tilt_rad=None) -> tuple:
     """Compression and shear at S1 from the vector sum of forces (Chapter 6), N.
 
     Parameters
@@ -84,12 +84,20 @@ def s1_loads(theta_l5, muscle_force_on_trunk, trunk_weight_N: float,
         Weight of the six bodies.
     sacral_slope_rad : float
         Incline of the S1 end plate (:func:`s1_frame`); 0: the dissertation's.
+    pelvis_tilt_rad : float or array, optional
+        Forward tilt of a moving pelvis (rad): the weight, vertical in the lab, is
+        W (sin φ, −cos φ) in the pelvis frame. None: the pelvis is fixed upright.
 
     Returns
     -------
     (compression, shear) : arrays, N. Compression is positive when the trunk presses on S1.
     """
-    total = np.asarray(muscle_force_on_trunk, float) + np.array([0.0, -trunk_weight_N])
+    if pelvis_tilt_rad is None:
+        weight = np.array([0.0, -trunk_weight_N])
+    else:
+        phi = np.asarray(pelvis_tilt_rad, float)
+        weight = trunk_weight_N * np.stack([np.sin(phi), -np.cos(phi)], axis=-1)
+    total = np.asarray(muscle_force_on_trunk, float) + weight
     x_d, y_d = s1_frame(theta_l5, sacral_slope_rad)
     return -(total * y_d).sum(-1), (total * x_d).sum(-1)
 

@@ -17,6 +17,7 @@ first, in one place:
 from __future__ import annotations
 
 import dataclasses
+import os
 
 import numpy as np
 
@@ -26,10 +27,12 @@ __all__ = ["cycle_kinematics", "rest_posture", "setup_for", "strength_setup", "p
            "passive_balance"]
 
 
-def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, angles=None):
+def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, angles=None,
+                     drive=None):
     """The per-step kinematics of a subject (a Table 6.1 number or a
-    :class:`~trunkdyn.model.anthropometry.Subject`): from an angle file, or a Table 6.1
-    subject's SYNTHETIC cycle."""
+    :class:`~trunkdyn.model.anthropometry.Subject`): from an angle file, a drive (a drive
+    file or its Dataset: the movement on a moving pelvis, :func:`trunkdyn.model.motion.
+    resample_drive`), or a Table 6.1 subject's SYNTHETIC cycle."""
     from ..errors import InputError
     from ..io.angles import read_angle_file
     from ..model import anthropometry as an
@@ -37,6 +40,18 @@ def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, ang
     from ..synth.cycles import synthetic_cycle
 
     sid = an.preset_id(subject)
+    if drive is not None:
+        if angles is not None:
+            raise InputError("give the movement as an angle file or as a drive, not both")
+        if sid is not None:
+            an.subject(sid)                              # unknown subject → InputError
+        if isinstance(drive, (str, os.PathLike)):
+            from ..io.drive import read_drive_file
+
+            drive = read_drive_file(drive)
+        kin = motion.resample_drive(drive, n_steps=n_steps)
+        kin.attrs["synthetic"] = int(drive.attrs.get("synthetic", 0))
+        return kin
     if sid is None and angles is None:
         raise InputError("a subject given by its anthropometry has no SYNTHETIC cycle of its "
                          "own; give its measured angles (an angle file, --angles)")
@@ -137,9 +152,14 @@ def strength_setup(setup, strength=DEFAULTS.model.strength):
 
 def problem_for(setup, kin, muscle_forces: MuscleForces = DEFAULTS.muscle_forces):
     """The translated per-step problem of a setup (:func:`setup_for`) for the kinematics
-    ``kin``, with the bounds, cost and Ipopt tolerance of ``muscle_forces``."""
+    ``kin``, with the bounds, cost and Ipopt tolerance of ``muscle_forces``; on a moving
+    pelvis where ``kin`` carries its motion (``base``, :func:`trunkdyn.model.motion.
+    resample_drive`)."""
     from . import schemes as sc
 
+    if "base" in kin:
+        return muscle_forces.feed(sc.step_problem, setup, dt=float(kin.attrs["step_s"]),
+                                  moving_base=True)
     return muscle_forces.feed(sc.step_problem, setup, dt=float(kin.attrs["step_s"]))
 
 

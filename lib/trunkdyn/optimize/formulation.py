@@ -136,6 +136,60 @@ def _eom_cse_build():
     return d, upper, repl, reduced
 
 
+@lru_cache(maxsize=1)
+def _base_cse():
+    """Common sub-expressions of the moving pelvis's terms (:func:`trunkdyn.model.eom.
+    _base_terms`), kept in the machine's cache like :func:`_eom_cse`'s."""
+    import sympy as sp
+
+    from ..model.eom import DERIVATION_SOURCES
+    from ..runtime.cache import cached_pickle
+
+    return cached_pickle("base_cse", _base_cse_build, (*DERIVATION_SOURCES, Path(__file__)),
+                         {"sympy": sp.__version__})
+
+
+def _base_cse_build():
+    import sympy as sp
+
+    from ..model.eom import derive
+
+    d = derive()
+    repl, reduced = sp.cse(list(d.base_terms))
+    return d, repl, reduced
+
+
+def _sympy_to_pyomo(block, name: str, setup: Setup, d, repl, reduced, values: dict):
+    """Pyomo expressions of sympy's common sub-expressions ``repl`` and results ``reduced``
+    (one ``block.<name>`` Expression per sub-expression), the derivation's parameters set
+    to the setup's numbers and the symbols of ``values`` to their Pyomo expressions."""
+    import pyomo.environ as pyo
+    from pyomo.core.expr.sympy_tools import PyomoSympyBimap, Sympy2PyomoVisitor
+
+    from ..model.eom import parameter_vector
+
+    symbols = PyomoSympyBimap()
+    env = symbols.sympy2pyomo
+    env.update((s, float(v)) for s, v in zip(d.params, parameter_vector(
+        setup.subject, setup.rest, setup.props, setup.gravity)))
+    env.update(values)
+    convert = Sympy2PyomoVisitor(symbols).walk_expression   # one walker for all
+    cse = pyo.Expression(range(len(repl)))
+    setattr(block, name, cse)
+    for k, (sym, e) in enumerate(repl):
+        cse[k] = convert(e)
+        env[sym] = cse[k]
+    return [convert(e) for e in reduced]
+
+
+def _base_terms(block, setup: Setup, q, qd, base):
+    """Pyomo expressions (18) of what the pelvis's prescribed motion ``base`` (Params in
+    the order of :data:`trunkdyn.model.eom.BASE_NAMES`) adds to the equations of motion."""
+    d, repl, reduced = _base_cse()
+    values = dict(zip(d.q, q)) | dict(zip(d.qd, qd)) | dict(zip(d.base, base))
+    return _sympy_to_pyomo(block, "base_cse", setup, d, repl, reduced, values)
+
+
 def _rigid_body_terms(block, setup: Setup, q, qd):
     """Pyomo expressions of M(q) (18 × 18 nested list) and b(q, q̇) (18) on ``block``.
 
@@ -148,24 +202,9 @@ def _rigid_body_terms(block, setup: Setup, q, qd):
     expressions a direct one would (a square root would become ``x**0.5``, a reciprocal
     ``x**-1.0``); it is slower, once per model (benchmarks/README.md).
     """
-    import pyomo.environ as pyo
-    from pyomo.core.expr.sympy_tools import PyomoSympyBimap, Sympy2PyomoVisitor
-
-    from ..model.eom import parameter_vector
-
     d, upper, repl, reduced = _eom_cse()
-    symbols = PyomoSympyBimap()
-    env = symbols.sympy2pyomo
-    env.update((s, float(v)) for s, v in zip(d.params, parameter_vector(
-        setup.subject, setup.rest, setup.props, setup.gravity)))
-    env.update(zip(d.q, q))
-    env.update(zip(d.qd, qd))
-    convert = Sympy2PyomoVisitor(symbols).walk_expression   # one walker for all
-    block.cse = pyo.Expression(range(len(repl)))
-    for k, (sym, e) in enumerate(repl):
-        block.cse[k] = convert(e)
-        env[sym] = block.cse[k]
-    out = [convert(e) for e in reduced]
+    out = _sympy_to_pyomo(block, "cse", setup, d, repl, reduced,
+                          dict(zip(d.q, q)) | dict(zip(d.qd, qd)))
     mass = [[None] * geo.N_DOF for _ in range(geo.N_DOF)]
     for (i, k), e in zip(upper, out[:len(upper)]):
         mass[i][k] = mass[k][i] = e
@@ -414,11 +453,11 @@ def _add_muscle_wrenches(block, setup: Setup, theta, thetad, origin, origin_dot)
 
 
 def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, thetad,
-              thetadd, alpha_init: float = 0.02):
+              thetadd, alpha_init: float = 0.02, base=None):
     """Variables, EOM constraints and cost of one time step on ``block``: activations,
     translations, the rigid-body terms M(q) and b(q, q̇), the chain of body origins, the
-    muscles' wrenches and the 18 equations of motion (eq. 5.12), and the metabolic power
-    (eq. 5.18) as ``block.power``."""
+    muscles' wrenches and the 18 equations of motion (eq. 5.12; with ``base``, the pelvis's
+    motion, its terms added), and the metabolic power (eq. 5.18) as ``block.power``."""
     import pyomo.environ as pyo
 
     _add_activations(block, setup, alpha_init)
@@ -430,9 +469,12 @@ def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, 
     gen = _generalized_from_wrenches(
         [tuple(block.muscle_wrench[i, c] for c in range(3)) for i in range(NB)], theta,
         origin)
+    moving = None if base is None else _base_terms(block, setup, q, qd, base)
 
     def eom_rule(b, i):
         inertial = sum(mass[i][k] * qdd[k] for k in range(geo.N_DOF))
+        if moving is not None:
+            return inertial + bias[i] + moving[i] - gen[i] == 0.0
         return inertial + bias[i] - gen[i] == 0.0
 
     block.eom = pyo.Constraint(pyo.RangeSet(0, geo.N_DOF - 1), rule=eom_rule)
@@ -489,13 +531,16 @@ def jerk_penalty(jy_mm_s3, jz_mm_s3, weight: float):
 
 def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                      cost: CostParameters = COST, dt: float = STEP_S,
-                     jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight):
+                     jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight,
+                     moving_base: bool = False):
     """One time step of the dissertation's per-step scheme, parametrised by mutable Params.
 
     Parameters ``theta``, ``theta_dot``, ``theta_ddot`` (rad, rad/s, rad/s², per body) and
     the previous step's state ``prev_<name>`` are set with :func:`set_step_parameters`.
     Deactivate ``model.newmark_v`` and ``model.newmark_x`` (and ``model.jerk``) for a
-    first step that is not linked to a previous one. The objective is the metabolic power
+    first step that is not linked to a previous one. With ``moving_base`` the pelvis moves
+    as the Params ``base`` say (:data:`trunkdyn.model.eom.BASE_NAMES`; tilt, its rates,
+    the origin's acceleration), set with the kinematics. The objective is the metabolic power
     (``model.power``, eq. 5.18) plus, with ``jerk_weight`` > 0, the translational jerk
     term (``model.jerk_penalty``, :func:`jerk_penalty`).
     """
@@ -510,8 +555,15 @@ def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     for name in STATE:
         setattr(m, f"prev_{name}", pyo.Param(m.Bp, mutable=True, initialize=0.0))
         prev[name] = getattr(m, f"prev_{name}")
+    base = None
+    if moving_base:
+        from ..model.eom import BASE_NAMES
+
+        m.base = pyo.Param(range(len(BASE_NAMES)), mutable=True, initialize=0.0)
+        base = [m.base[k] for k in range(len(BASE_NAMES))]
     _add_step(m, setup, bounds, cost, [m.theta[b] for b in range(NB)],
-              [m.theta_dot[b] for b in range(NB)], [m.theta_ddot[b] for b in range(NB)])
+              [m.theta_dot[b] for b in range(NB)], [m.theta_ddot[b] for b in range(NB)],
+              base=base)
     _newmark(m, prev, dt)
     objective = m.power
     if jerk_weight > 0:
@@ -524,8 +576,13 @@ def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     return m
 
 
-def set_step_parameters(model, theta, theta_dot, theta_ddot, prev: dict | None = None):
-    """Set the step's kinematics (rad, rad/s, rad/s²) and the previous state (mm-based)."""
+def set_step_parameters(model, theta, theta_dot, theta_ddot, prev: dict | None = None,
+                        base=None):
+    """Set the step's kinematics (rad, rad/s, rad/s²), the previous state (mm-based) and,
+    for a model on a moving pelvis, the pelvis's motion ``base``."""
+    if base is not None:
+        for k, v in enumerate(base):
+            model.base[k].set_value(float(v))
     for b in range(NB):
         model.theta[b].set_value(float(theta[b]))
         model.theta_dot[b].set_value(float(theta_dot[b]))

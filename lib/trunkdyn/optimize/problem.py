@@ -69,6 +69,8 @@ def _positions(nlp: CasadiNLP, model, jerk_weight: float) -> dict:
         pos[f"prev_{name}"] = nlp.param_positions(getattr(model, f"prev_{name}"))
     for name in ("theta", "theta_dot", "theta_ddot"):
         pos[name] = nlp.param_positions(getattr(model, name))
+    if hasattr(model, "base"):                    # a model on a moving pelvis
+        pos["base"] = nlp.param_positions(model.base)
     pos["origin"] = nlp.var_positions(model.origin)
     pos["origin_dot"] = nlp.var_positions(model.origin_dot)
     pos["muscle_wrench"] = nlp.var_positions(model.muscle_wrench)
@@ -85,11 +87,13 @@ def _positions(nlp: CasadiNLP, model, jerk_weight: float) -> dict:
 
 
 def _inputs_key(setup: Setup, bounds: Bounds, cost: CostParameters, dt: float,
-                jerk_weight: float) -> str:
+                jerk_weight: float, moving_base: bool = False) -> str:
     """SHA-256 of everything the translated problem is a function of, besides the code."""
     h = hashlib.sha256(pickle.dumps(setup, protocol=4))
     h.update(pickle.dumps((bounds.model_dump(), cost.model_dump(), float(dt),
                            float(jerk_weight)), protocol=4))
+    if moving_base:
+        h.update(b"moving base")
     return h.hexdigest()
 
 
@@ -99,7 +103,8 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                  bound_set: str = DEFAULTS.muscle_forces.bound_set,
                  jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight,
                  max_iter: int = DEFAULTS.muscle_forces.max_iter,
-                 options: dict | None = None, cache: bool = True) -> StepProblem:
+                 options: dict | None = None, cache: bool = True,
+                 moving_base: bool = False) -> StepProblem:
     """Build the Pyomo per-step model and translate it to CasADi/Ipopt once, or take the
     translation from the machine's cache (module docstring; ``cache=False`` always builds).
 
@@ -108,7 +113,8 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     5.18, Ipopt's 1e-8 and 3000 iterations, the translational jerk's weight); ``bound_set``
     ``relaxed`` uses
     :data:`trunkdyn.config.RELAXED_BOUNDS` in place of ``bounds``; ``options`` are further
-    CasADi/Ipopt options.
+    CasADi/Ipopt options. ``moving_base``: the pelvis moves as each step's parameters
+    ``base`` say (:func:`~.formulation.build_step_model`).
     """
     from importlib.metadata import version
 
@@ -124,14 +130,14 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
 
     def build():
         model = build_step_model(setup, bounds=bounds, cost=cost, dt=dt,
-                                 jerk_weight=jerk_weight)
+                                 jerk_weight=jerk_weight, moving_base=moving_base)
         nlp = CasadiNLP(model, options=nlp_options)
         built.update(model=model, nlp=nlp, pos=_positions(nlp, model, jerk_weight))
         return {"nlp": nlp.parts(), "pos": built["pos"]}
 
     if cache:
         versions = {lib: version(lib) for lib in ("casadi", "pyomo", "sympy")}
-        versions["inputs"] = _inputs_key(setup, bounds, cost, dt, jerk_weight)
+        versions["inputs"] = _inputs_key(setup, bounds, cost, dt, jerk_weight, moving_base)
         parts = cached_pickle("step_problem", build, problem_key_sources(), versions)
     else:
         parts = build()

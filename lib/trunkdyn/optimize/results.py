@@ -99,6 +99,10 @@ def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
             "translation_smoothness": translation_smoothness(ds)})
     if "translation_bounds_m" in ds:
         out["bounds_in_force"] = bounds_in_force(ds)
+    if ds.attrs.get("moving_pelvis"):
+        tilt = np.degrees(ds["pelvis_motion"].sel(pelvis_dof="phi").values)
+        out["moving_pelvis"] = True
+        out["pelvis_tilt_range_deg"] = [float(tilt.min()), float(tilt.max())]
     out.update({k: float(v) for k, v in (timings or {}).items()})
     if peak_python_bytes is not None:
         out["peak_python_MiB"] = peak_python_bytes / 2 ** 20

@@ -33,7 +33,7 @@ from .cycle_nlp import CycleNLP
 from .ipopt import SolveResult
 from ..config import DEFAULTS
 from .problem import StepProblem, step_problem
-from .starts import initial_guess, kinematics_arrays, predicted_start, step_params
+from .starts import base_arrays, initial_guess, kinematics_arrays, predicted_start, step_params
 from .formulation import STATE, jerk_penalty
 
 __all__ = ["StepProblem", "step_problem", "CycleSolution", "solve_per_step",
@@ -100,6 +100,12 @@ def _fail(problem, kin, step: int, res: SolveResult, scheme: str):
         f"iterations; largest constraint violation {res.max_violation:.3g}")
 
 
+def _base_at(kin, t: int):
+    """The pelvis's motion at step ``t`` of kinematics on a moving pelvis, else None."""
+    base = base_arrays(kin)
+    return None if base is None else base[t]
+
+
 def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
                    look_ahead_steps: int = DEFAULTS.muscle_forces.look_ahead_steps,
                    progress: bool = False) -> CycleSolution:
@@ -147,7 +153,7 @@ def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool, bar) -> CycleS
     total = 0.0
     for t in range(n):
         prev = xs[-1] if xs else None
-        p = step_params(problem, th[t], thd[t], thdd[t], prev)
+        p = step_params(problem, th[t], thd[t], thdd[t], prev, base=_base_at(kin, t))
         kw = {}
         if t == 0:
             kw = dict(zip(("lbx", "ubx", "lbg", "ubg"), first))
@@ -210,7 +216,8 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
     th, thd, thdd = kinematics_arrays(kin)
     n = th.shape[0]
     pos = problem.pos
-    params = np.array([step_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
+    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t))
+                       for t in range(n)])
     cur = initial_guess(problem, kin)     # best guess per step: kept, planned or initial
     planned = 0                           # steps [0, planned) of cur come from solves
     xs, status, iters, times, used = [], [], [], [], []
@@ -270,7 +277,8 @@ def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
     state, rates included; an open one from rest (:func:`first_step_bounds`)."""
     th, thd, thdd = kinematics_arrays(kin)
     n = th.shape[0]
-    params = np.array([step_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
+    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t))
+                       for t in range(n)])
     start = time.perf_counter()
     periodic = is_closed_cycle(kin)
     cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})}, periodic=periodic)
@@ -359,10 +367,13 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
             gen += _passive_terms(setup, q[t], qd[t], length[t], passive, lig, t,
                                   across, arms)
         residual[t] = newton_euler_residual(setup.subject, setup.rest, q[t], qd[t], qdd[t],
-                                            props=setup.props, gravity=setup.gravity) - gen
+                                            props=setup.props, gravity=setup.gravity,
+                                            base=_base_at(kin, t)) - gen
     slope = np.deg2rad(setup.sacral_slope_deg)
+    base = base_arrays(kin)
     comp, shear = s1_loads(q[:, geo.theta_index(NB - 1)], across,
-                           setup.subject.trunk_weight_N, sacral_slope_rad=slope)
+                           setup.subject.trunk_weight_N, sacral_slope_rad=slope,
+                           pelvis_tilt_rad=None if base is None else base[:, 0])
     discs = np.array([disc_loads(q[t], qd[t], setup.rest, setup.props) for t in range(n)])
     # the L5-S1 disc's force with inertia, in the same frame as the static sum
     disc_comp, disc_shear = turn_s1_loads(discs[:, NB - 1, 1], discs[:, NB - 1, 0], slope)
@@ -501,6 +512,16 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
                    {"long_name": "the solve's bounds (the bound set's, in SI)"})
     ds = ds.assign_coords(coordinate=["y", "z"], side=["lower", "upper"])
     _options_to_dataset(ds, setup, ev)
+    base = base_arrays(kin)
+    if base is not None:
+        from ..model.eom import BASE_NAMES
+
+        ds["pelvis_motion"] = (("time", "pelvis_dof"), base,
+                               {"long_name": "the pelvis's prescribed motion: forward tilt "
+                                             "(rad) and its rates, the origin's lab "
+                                             "acceleration forwards and upwards (m/s^2)"})
+        ds = ds.assign_coords(pelvis_dof=list(BASE_NAMES))
+        ds.attrs["moving_pelvis"] = 1
     return ds
 
 

@@ -18,25 +18,39 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import ComputeError, InputError
 from ..model import geometry as geo
 from .formulation import STATE
 
-__all__ = ["step_params", "kinematics_arrays", "chain_origins", "initial_guess",
+__all__ = ["step_params", "base_arrays", "kinematics_arrays", "chain_origins", "initial_guess",
            "start_from_dataset", "predicted_start"]
 
 
-def step_params(problem, theta, theta_dot, theta_ddot, prev=None) -> np.ndarray:
-    """The per-step NLP's parameter vector: the step's rotations and their rates and, for a
+def step_params(problem, theta, theta_dot, theta_ddot, prev=None, base=None) -> np.ndarray:
+    """The per-step NLP's parameter vector: the step's rotations and their rates, for a
+    problem on a moving pelvis the pelvis's motion ``base`` at the step
+    (:data:`trunkdyn.model.eom.BASE_NAMES`; required there, refused elsewhere) and, for a
     step linked to its predecessor by Newmark's rule, the previous step's translational
     state ``prev`` (a decision vector of that step)."""
     p = np.zeros(len(problem.nlp.params))
     pos = problem.pos
     p[pos["theta"]], p[pos["theta_dot"]], p[pos["theta_ddot"]] = theta, theta_dot, theta_ddot
+    if ("base" in pos) != (base is not None):
+        raise ComputeError("the pelvis's motion is given for a problem on a fixed pelvis"
+                           if base is not None else
+                           "a problem on a moving pelvis needs the pelvis's motion (base)")
+    if base is not None:
+        p[pos["base"]] = base
     if prev is not None:
         for name in STATE:
             p[pos[f"prev_{name}"]] = prev[pos[name]]
     return p
+
+
+def base_arrays(kin):
+    """The pelvis's motion at each step, shape (n_steps, 5) (:data:`trunkdyn.model.eom.
+    BASE_NAMES`), of kinematics on a moving pelvis; None on a fixed one."""
+    return np.asarray(kin["base"].values, float) if "base" in kin else None
 
 
 def kinematics_arrays(kin):
@@ -59,7 +73,10 @@ def chain_origins(q, qd, heights) -> tuple[np.ndarray, np.ndarray]:
 def _consistent_wrench(problem, x: np.ndarray, theta, theta_dot) -> None:
     """Set the muscle-wrench variables of ``x`` (in place) to the wrench of its activations
     and translations: the defining constraints read W − Σ_k α_k f_k w_k = 0."""
-    p = step_params(problem, theta, theta_dot, np.zeros_like(np.asarray(theta, float)))
+    from ..model.eom import FIXED_BASE
+
+    p = step_params(problem, theta, theta_dot, np.zeros_like(np.asarray(theta, float)),
+                    base=FIXED_BASE if "base" in problem.pos else None)   # wrench rows only
     _, g = problem.nlp.evaluate(x, p)
     x[problem.pos["muscle_wrench"]] -= g[problem.pos["wrench_def"]]
 

@@ -63,12 +63,14 @@ def anthropometry_of(s) -> dict | None:
             "mass_kg": d["mass_kg"], "height_m": d["height_m"]}
 
 
-def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None,
+def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None,
                   measure_memory: bool = False, out=None, summary=None, sto=None):
     """Solve one subject's cycle by ``config.muscle_forces.scheme``: a Table 6.1 subject by
     number, or a :class:`~trunkdyn.model.anthropometry.Subject` made from its anthropometry
     (:func:`~trunkdyn.model.anthropometry.scaled_subject`, with its measured ``angles``;
-    its Dataset and summary carry ``anthropometry``). Returns (Dataset,
+    its Dataset and summary carry ``anthropometry``), on the SYNTHETIC cycle, measured
+    ``angles`` or a ``drive`` (a movement on a moving pelvis, :mod:`trunkdyn.io.drive`).
+    Returns (Dataset,
     summary dict), the summary with the machine's timings (:data:`~trunkdyn.optimize.
     results.TIMING_KEYS`). The Dataset goes to ``out`` (netCDF) and the summary without
     its timings to ``summary`` (JSON, the same for the same inputs), each atomically,
@@ -84,7 +86,7 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None,
     mf = config.muscle_forces
     if measure_memory:
         tracemalloc.start()
-    kin = assembly.cycle_kinematics(subject, mf.n_steps, angles)
+    kin = assembly.cycle_kinematics(subject, mf.n_steps, angles, drive)
     setup = assembly.setup_for(subject, config.model, kin)
     t0 = time.perf_counter()
     problem = assembly.problem_for(setup, kin, mf)
