@@ -284,3 +284,55 @@ def test_a_drive_and_an_angle_file_together_are_refused(capsys, tmp_path):
     cap = capsys.readouterr()
     _one_line_error(subprocess.CompletedProcess([], code, cap.out, cap.err),
                     "as an angle file or as a drive, not both")
+
+
+@pytest.fixture(scope="module")
+def lift_cycles(tmp_path_factory):
+    """The lift's subject on its drive, nine steps, with reserves: without a load and with
+    the 15-kg box in the hands (Datasets and summaries)."""
+    from trunkdyn.io.drive import write_drive_file
+    from trunkdyn.model.anthropometry import scaled_subject
+    from trunkdyn.stages.muscle_forces import muscle_forces
+
+    path = tmp_path_factory.mktemp("lift") / "drive.csv"
+    write_drive_file(recording_drive(read_c3d(LIFT)), path)
+    from trunkdyn.config import DEFAULTS
+
+    config = DEFAULTS.updated({"muscle_forces": {"n_steps": 9}})
+    subject = scaled_subject(81.7, 1.73)
+    return {load: muscle_forces(subject, config, drive=path, load_kg=load)
+            for load in (0.0, 15.0)}
+
+
+def test_a_load_in_the_hands_adds_its_moment_about_l5s1(lift_cycles):
+    """The box's force at the hands (pelvis frame) times its lever about the L5/S1 centre of
+    moments is what the tissues and reserves must add: the net moments with and without it
+    differ by that, step by step, to 10 % of the box's largest moment (29-78 N·m). The rest, 1-6
+    N·m, is the change of the model's own gravity, inertia and disc terms between the two
+    solutions, whose translations differ by 1-2 mm (measured: the sums of the equations'
+    rotation rows, Σ_b E_θb, differ by 1.0-6.2 N·m). The reserves and the load's node close
+    the Newton–Euler check."""
+    from trunkdyn.optimize.results import l5s1_balance
+
+    (ds0, s0), (ds1, s1) = lift_cycles[0.0], lift_cycles[15.0]
+    assert s1["load_kg"] == 15.0 and s1["max_eom_residual"] < 1e-6
+
+    def net(ds):
+        t = range(ds.sizes["time"])
+        return np.array([l5s1_balance(ds, k)["demand_N_m"] for k in t]) \
+            + ds["reserve_torque_N_m"].sel(disc="L5-S1").values
+
+    hand = ds1["hand_load"].values
+    oy, oz = ds1["y_m"].sel(body="L5").values, ds1["z_m"].sel(body="L5").values
+    flexion = (hand[:, 1] - oz) * hand[:, 2] - (hand[:, 0] - oy) * hand[:, 3]
+    added = net(ds1) - net(ds0)
+    assert np.all(flexion > 20.0)                        # the box is in front: it flexes
+    assert np.abs(added - flexion).max() < 0.1 * flexion.max()
+    assert s1["peak_l5s1_moment_Nm"] > s0["peak_l5s1_moment_Nm"] + 30
+
+
+def test_reserves_take_what_the_muscles_cannot(lift_cycles):
+    (_, s0), (_, s1) = lift_cycles[0.0], lift_cycles[15.0]
+    assert s0["reserve_share_peak"] < 0.05                # the lift alone: muscles suffice
+    assert s1["reserve_share_peak"] > s0["reserve_share_peak"]
+    assert s1["max_activation"]["ES"] > 0.9               # the extensors near their limit

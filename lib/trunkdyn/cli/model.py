@@ -9,6 +9,8 @@ configuration (``--params`` with the command's overrides), calls one function of
 
 from __future__ import annotations
 
+import argparse
+
 import os
 
 from .options import add_params, config_for
@@ -98,7 +100,12 @@ def _args_muscle_forces(p):
                         "its own)")
     p.add_argument("--drive", default=None, metavar="DRIVE_CSV",
                    help="a movement on a moving pelvis: a drive file of trunkdyn cycle "
-                        "(pelvis tilt and position, trunk and lumbar angles)")
+                        "(pelvis tilt and position, trunk and lumbar angles, hands)")
+    p.add_argument("--load-kg", type=float, default=0.0,
+                   help="with --drive: a mass held in the hands, kg (needs the drive's hands)")
+    p.add_argument("--reserves", action=argparse.BooleanOptionalAction, default=None,
+                   help="a heavily weighted reserve torque at each disc (default: with "
+                        "--drive), reported as reserve_share_peak")
     add_params(p, "model, muscle_forces")
     _add_profile_option(p)
     p.add_argument("--bound-set", choices=("appendix_b", "relaxed"), default=None,
@@ -128,7 +135,9 @@ def _run_muscle_forces(args):
     from ..stages.muscle_forces import muscle_forces
 
     _, summ = muscle_forces(_model_subject(args), config, angles=args.angles,
-                            drive=args.drive, out=args.out, summary=args.summary, sto=args.sto)
+                            drive=args.drive, load_kg=args.load_kg, reserves=args.reserves,
+                            out=args.out,
+                            summary=args.summary, sto=args.sto)
     who = (f"subject {summ['subject']}" if "anthropometry" not in summ else
            f"a subject of {summ['anthropometry']['total_mass_kg']:g} kg, torso "
            f"{summ['anthropometry']['torso_length_m']:.3f} m")

@@ -57,6 +57,7 @@ from scipy.interpolate import CubicSpline
 from ..config import DEFAULTS
 from ..errors import InputError
 from .anthropometry import BODIES
+from .geometry import rotate
 
 __all__ = [
     "LUMBAR_SHARE", "BODIES", "CUMULATIVE_SHARE", "SAMPLES_PER_STEP", "CYCLE_S",
@@ -269,7 +270,8 @@ def resample_cycle(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
 
 
 def resample_drive(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps, *,
-                   method: str = "spline") -> xr.Dataset:
+                   method: str = "spline", load_kg: float = 0.0,
+                   gravity: float = DEFAULTS.model.gravity_m_s2) -> xr.Dataset:
     """The kinematics of a movement on a moving pelvis at the optimiser's steps.
 
     :func:`resample_cycle` of the drive's trunk and lumbar angles (an open record: a
@@ -287,6 +289,14 @@ def resample_drive(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
         Steps over the movement.
     method : {"spline", "finite_difference"}
         For the angles, as :func:`resample_cycle`.
+    load_kg : float
+        Mass held in the hands: with it, the variable ``hand_load`` (dimension ``hand_dof``:
+        p_y, p_z, F_y, F_z) holds the hands' point and the load's force on them in the
+        pelvis frame at each step, F = m (g − a_hands) turned into it (the hands' lab
+        acceleration from a spline through the drive's hand positions). Needs the drive's
+        hand columns.
+    gravity : float
+        m/s², for the load's weight.
     """
     from .eom import BASE_NAMES
 
@@ -302,4 +312,23 @@ def resample_drive(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
                                  "acceleration forwards and upwards (m/s^2)"})
     kin = kin.assign_coords(pelvis_dof=list(BASE_NAMES))
     kin.attrs["moving_pelvis"] = 1
+    if not load_kg >= 0:
+        raise InputError(f"the load in the hands must be a mass of 0 kg or more, got {load_kg!r}")
+    if load_kg > 0:
+        if "hand_y" not in ds:
+            raise InputError(f"a load in the hands ({load_kg:g} kg) needs the hands' "
+                             "position, and the drive has none (no hand_y, hand_z: its "
+                             "recording has no finger or wrist markers)",
+                             source=ds.attrs.get("source") or None)
+        hand = CubicSpline(t, np.stack([ds["hand_y"].values, ds["hand_z"].values], -1), axis=0)
+        rel = hand(times) - pos(times)
+        acc = hand(times, 2)
+        force = load_kg * np.column_stack([-acc[:, 0], -gravity - acc[:, 1]])
+        back = -phi(times)
+        in_pelvis = [np.column_stack(rotate(back, v.T)) for v in (rel, force)]
+        kin["hand_load"] = (("time", "hand_dof"), np.hstack(in_pelvis),
+                            {"long_name": "load held in the hands: its point (m) and its "
+                                          "force on the hands (N), pelvis frame"})
+        kin = kin.assign_coords(hand_dof=["p_y", "p_z", "F_y", "F_z"])
+        kin.attrs["load_kg"] = float(load_kg)
     return kin

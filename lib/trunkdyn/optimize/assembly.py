@@ -28,11 +28,13 @@ __all__ = ["cycle_kinematics", "rest_posture", "setup_for", "strength_setup", "p
 
 
 def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, angles=None,
-                     drive=None):
+                     drive=None, load_kg: float = 0.0,
+                     gravity: float = DEFAULTS.model.gravity_m_s2):
     """The per-step kinematics of a subject (a Table 6.1 number or a
     :class:`~trunkdyn.model.anthropometry.Subject`): from an angle file, a drive (a drive
     file or its Dataset: the movement on a moving pelvis, :func:`trunkdyn.model.motion.
-    resample_drive`), or a Table 6.1 subject's SYNTHETIC cycle."""
+    resample_drive`, with ``load_kg`` held in the hands), or a Table 6.1 subject's
+    SYNTHETIC cycle."""
     from ..errors import InputError
     from ..io.angles import read_angle_file
     from ..model import anthropometry as an
@@ -49,9 +51,12 @@ def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, ang
             from ..io.drive import read_drive_file
 
             drive = read_drive_file(drive)
-        kin = motion.resample_drive(drive, n_steps=n_steps)
+        kin = motion.resample_drive(drive, n_steps=n_steps, load_kg=load_kg, gravity=gravity)
         kin.attrs["synthetic"] = int(drive.attrs.get("synthetic", 0))
         return kin
+    if load_kg:
+        raise InputError("a load in the hands needs a movement with the hands' position (a "
+                         "drive, --drive), not an angle file or the SYNTHETIC cycle")
     if sid is None and angles is None:
         raise InputError("a subject given by its anthropometry has no SYNTHETIC cycle of its "
                          "own; give its measured angles (an angle file, --angles)")
@@ -150,16 +155,17 @@ def strength_setup(setup, strength=DEFAULTS.model.strength):
     return dataclasses.replace(setup, f_max_N=f)
 
 
-def problem_for(setup, kin, muscle_forces: MuscleForces = DEFAULTS.muscle_forces):
+def problem_for(setup, kin, muscle_forces: MuscleForces = DEFAULTS.muscle_forces, *,
+                reserves: bool = False):
     """The translated per-step problem of a setup (:func:`setup_for`) for the kinematics
     ``kin``, with the bounds, cost and Ipopt tolerance of ``muscle_forces``; on a moving
     pelvis where ``kin`` carries its motion (``base``, :func:`trunkdyn.model.motion.
-    resample_drive`)."""
+    resample_drive`); with ``reserves``, a reserve torque at each disc."""
     from . import schemes as sc
 
-    if "base" in kin:
+    if "base" in kin or reserves:
         return muscle_forces.feed(sc.step_problem, setup, dt=float(kin.attrs["step_s"]),
-                                  moving_base=True)
+                                  moving_base="base" in kin, reserves=reserves)
     return muscle_forces.feed(sc.step_problem, setup, dt=float(kin.attrs["step_s"]))
 
 

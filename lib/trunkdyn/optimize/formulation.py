@@ -50,7 +50,8 @@ from ..model.motion import CYCLE_S
 
 __all__ = ["Bounds", "APPENDIX_B_BOUNDS", "CostParameters", "COST", "Setup", "make_setup",
            "build_step_model", "set_step_parameters", "STEP_S", "STATE", "metabolic_power",
-           "jerk_penalty"]
+           "jerk_penalty", "reserve_forces", "reserve_weight", "metabolic_power_each",
+           "hand_wrench"]
 
 NB = geo.N_BODIES
 #: s, time step: a 2-s cycle (Chapter 6) in ``muscle_forces.n_steps`` = 60 steps (Appendix B:
@@ -301,6 +302,46 @@ def _path_terms(bodies, local, theta, thetad, origin, origin_dot):
     return length, rate, on_body
 
 
+def reserve_forces(torques) -> list:
+    """Generalised forces (18) of reserve torques at the six discs, ``torques[j]`` (N·m)
+    at the disc below body j, flexion of the upper body positive: +τ_j on θ_j and its
+    reaction −τ_j on the body below (none on the pelvis). OpenSim's reserve actuators
+    (a ``CoordinateActuator`` per joint; Hicks et al. 2015) in the model's absolute angles."""
+    out = [0.0] * geo.N_DOF
+    for j, tau in enumerate(torques):
+        out[geo.theta_index(j)] = out[geo.theta_index(j)] + tau
+        if j + 1 < NB:
+            out[geo.theta_index(j + 1)] = out[geo.theta_index(j + 1)] - tau
+    return out
+
+
+def reserve_weight(setup: Setup, cost: CostParameters = COST) -> float:
+    """The reserves' cost coefficient, W/(N·m)²: a reserve torque τ costs P_max (τ/1 N·m)²
+    with P_max the metabolic power of the setup's most expensive fascicle at full
+    activation (eq. 5.18 at α = 1) — OpenSim's convention of reserves with an optimal
+    force of 1 N·m, whose control costs as a fully active muscle's (static optimisation,
+    Σ a²), in this model's metabolic units: they act only where the muscles cannot."""
+    return float(np.max(metabolic_power_each(np.ones(setup.n_muscles), setup.mass_kg, cost)))
+
+
+def metabolic_power_each(alpha, mass_kg, cost: CostParameters = COST) -> np.ndarray:
+    """Each fascicle's metabolic power (W) at activations ``alpha`` (eq. 5.18's terms)."""
+    a = np.asarray(alpha, float)
+    return np.asarray(mass_kg, float) * (cost.sin_coefficient_W_kg * np.sin(a * np.pi / 2)
+                                         + cost.cos_coefficient_W_kg
+                                         * (1 - np.cos(a * np.pi / 2)))
+
+
+def hand_wrench(hand, thorax_origin):
+    """The wrench on the thorax (F_y, F_z, moment about its origin) of a force F held in
+    the hands at p, ``hand`` = (p_y, p_z, F_y, F_z) (pelvis frame, m and N): the arms and
+    shoulders pass the load to the thorax as a rigid link at the instant, so its moment
+    about the thorax origin O is (p_z − O_z) F_y − (p_y − O_y) F_z (flexion positive, the
+    torque conjugate to θ)."""
+    py, pz, fy, fz = hand
+    return fy, fz, (pz - thorax_origin[1]) * fy - (py - thorax_origin[0]) * fz
+
+
 def _generalized_from_wrenches(wrench, theta, origin):
     """Generalised forces (eq. 5.16) of net body wrenches ``wrench[b] = (F_y, F_z, M)``
     (force in the global frame, moment about the body's origin).
@@ -453,11 +494,16 @@ def _add_muscle_wrenches(block, setup: Setup, theta, thetad, origin, origin_dot)
 
 
 def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, thetad,
-              thetadd, alpha_init: float = 0.02, base=None):
+              thetadd, alpha_init: float = 0.02, base=None, hand=None,
+              reserve_weight: float = 0.0):
     """Variables, EOM constraints and cost of one time step on ``block``: activations,
     translations, the rigid-body terms M(q) and b(q, q̇), the chain of body origins, the
     muscles' wrenches and the 18 equations of motion (eq. 5.12; with ``base``, the pelvis's
-    motion, its terms added), and the metabolic power (eq. 5.18) as ``block.power``."""
+    motion, its terms added; with ``hand`` = (p_y, p_z, F_y, F_z), a force F held at the
+    point p, both in the pelvis frame, on the thorax, :func:`hand_wrench`; with
+    ``reserve_weight`` > 0 a reserve torque at each disc, :func:`reserve_forces`), and the
+    metabolic power (eq. 5.18) as ``block.power`` (with the reserves' cost
+    ``block.reserve_cost``)."""
     import pyomo.environ as pyo
 
     _add_activations(block, setup, alpha_init)
@@ -466,10 +512,18 @@ def _add_step(block, setup: Setup, bounds: Bounds, cost: CostParameters, theta, 
     mass, bias = _rigid_body_terms(block, setup, q, qd)
     origin, origin_dot = _add_chain(block, setup, q, qd, theta, thetad)
     _add_muscle_wrenches(block, setup, theta, thetad, origin, origin_dot)
-    gen = _generalized_from_wrenches(
-        [tuple(block.muscle_wrench[i, c] for c in range(3)) for i in range(NB)], theta,
-        origin)
+    wrenches = [tuple(block.muscle_wrench[i, c] for c in range(3)) for i in range(NB)]
+    if hand is not None:
+        wrenches[0] = tuple(w + e for w, e in zip(wrenches[0], hand_wrench(hand, origin[0])))
+    gen = _generalized_from_wrenches(wrenches, theta, origin)
     moving = None if base is None else _base_terms(block, setup, q, qd, base)
+
+    if reserve_weight > 0:
+        block.reserve = pyo.Var(pyo.RangeSet(0, NB - 1), initialize=0.0)
+        res = reserve_forces([block.reserve[j] for j in range(NB)])
+        gen = [g + r for g, r in zip(gen, res)]
+        block.reserve_cost = pyo.Expression(expr=reserve_weight * sum(
+            block.reserve[j] ** 2 for j in range(NB)))
 
     def eom_rule(b, i):
         inertial = sum(mass[i][k] * qdd[k] for k in range(geo.N_DOF))
@@ -532,7 +586,7 @@ def jerk_penalty(jy_mm_s3, jz_mm_s3, weight: float):
 def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                      cost: CostParameters = COST, dt: float = STEP_S,
                      jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight,
-                     moving_base: bool = False):
+                     moving_base: bool = False, reserves: bool = False):
     """One time step of the dissertation's per-step scheme, parametrised by mutable Params.
 
     Parameters ``theta``, ``theta_dot``, ``theta_ddot`` (rad, rad/s, rad/s², per body) and
@@ -540,7 +594,10 @@ def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     Deactivate ``model.newmark_v`` and ``model.newmark_x`` (and ``model.jerk``) for a
     first step that is not linked to a previous one. With ``moving_base`` the pelvis moves
     as the Params ``base`` say (:data:`trunkdyn.model.eom.BASE_NAMES`; tilt, its rates,
-    the origin's acceleration), set with the kinematics. The objective is the metabolic power
+    the origin's acceleration), set with the kinematics, and the Params ``hand`` (p_y, p_z,
+    F_y, F_z: a load held in the hands, pelvis frame; zero without one) load the thorax.
+    With ``reserves`` a reserve torque at each disc (``model.reserve``, N·m) makes every
+    step feasible, at a cost (:func:`reserve_weight`) added to the objective. The objective is the metabolic power
     (``model.power``, eq. 5.18) plus, with ``jerk_weight`` > 0, the translational jerk
     term (``model.jerk_penalty``, :func:`jerk_penalty`).
     """
@@ -561,28 +618,35 @@ def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
 
         m.base = pyo.Param(range(len(BASE_NAMES)), mutable=True, initialize=0.0)
         base = [m.base[k] for k in range(len(BASE_NAMES))]
+        m.hand = pyo.Param(range(4), mutable=True, initialize=0.0)
+        hand = [m.hand[k] for k in range(4)]
     _add_step(m, setup, bounds, cost, [m.theta[b] for b in range(NB)],
               [m.theta_dot[b] for b in range(NB)], [m.theta_ddot[b] for b in range(NB)],
-              base=base)
+              base=base, hand=hand if moving_base else None,
+              reserve_weight=reserve_weight(setup, cost) if reserves else 0.0)
     _newmark(m, prev, dt)
     objective = m.power
+    if reserves:
+        objective = objective + m.reserve_cost
     if jerk_weight > 0:
         _add_jerk(m, prev, dt)
         m.jerk_penalty = pyo.Expression(expr=jerk_penalty(
             [m.jy_mm_s3[i] for i in range(NB)], [m.jz_mm_s3[i] for i in range(NB)],
             jerk_weight))
-        objective = m.power + m.jerk_penalty
+        objective = objective + m.jerk_penalty
     m.cost = pyo.Objective(expr=objective, sense=pyo.minimize)
     return m
 
 
 def set_step_parameters(model, theta, theta_dot, theta_ddot, prev: dict | None = None,
-                        base=None):
+                        base=None, hand=None):
     """Set the step's kinematics (rad, rad/s, rad/s²), the previous state (mm-based) and,
     for a model on a moving pelvis, the pelvis's motion ``base``."""
     if base is not None:
         for k, v in enumerate(base):
             model.base[k].set_value(float(v))
+        for k, v in enumerate(hand if hand is not None else np.zeros(4)):
+            model.hand[k].set_value(float(v))
     for b in range(NB):
         model.theta[b].set_value(float(theta[b]))
         model.theta_dot[b].set_value(float(theta_dot[b]))

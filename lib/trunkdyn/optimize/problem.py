@@ -71,6 +71,9 @@ def _positions(nlp: CasadiNLP, model, jerk_weight: float) -> dict:
         pos[name] = nlp.param_positions(getattr(model, name))
     if hasattr(model, "base"):                    # a model on a moving pelvis
         pos["base"] = nlp.param_positions(model.base)
+        pos["hand"] = nlp.param_positions(model.hand)
+    if hasattr(model, "reserve"):                 # reserve torques at the discs
+        pos["reserve"] = nlp.var_positions(model.reserve)
     pos["origin"] = nlp.var_positions(model.origin)
     pos["origin_dot"] = nlp.var_positions(model.origin_dot)
     pos["muscle_wrench"] = nlp.var_positions(model.muscle_wrench)
@@ -87,13 +90,15 @@ def _positions(nlp: CasadiNLP, model, jerk_weight: float) -> dict:
 
 
 def _inputs_key(setup: Setup, bounds: Bounds, cost: CostParameters, dt: float,
-                jerk_weight: float, moving_base: bool = False) -> str:
+                jerk_weight: float, moving_base: bool = False, reserves: bool = False) -> str:
     """SHA-256 of everything the translated problem is a function of, besides the code."""
     h = hashlib.sha256(pickle.dumps(setup, protocol=4))
     h.update(pickle.dumps((bounds.model_dump(), cost.model_dump(), float(dt),
                            float(jerk_weight)), protocol=4))
     if moving_base:
         h.update(b"moving base")
+    if reserves:
+        h.update(b"reserves")
     return h.hexdigest()
 
 
@@ -104,7 +109,7 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                  jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight,
                  max_iter: int = DEFAULTS.muscle_forces.max_iter,
                  options: dict | None = None, cache: bool = True,
-                 moving_base: bool = False) -> StepProblem:
+                 moving_base: bool = False, reserves: bool = False) -> StepProblem:
     """Build the Pyomo per-step model and translate it to CasADi/Ipopt once, or take the
     translation from the machine's cache (module docstring; ``cache=False`` always builds).
 
@@ -114,7 +119,8 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     ``relaxed`` uses
     :data:`trunkdyn.config.RELAXED_BOUNDS` in place of ``bounds``; ``options`` are further
     CasADi/Ipopt options. ``moving_base``: the pelvis moves as each step's parameters
-    ``base`` say (:func:`~.formulation.build_step_model`).
+    ``base`` say (:func:`~.formulation.build_step_model`); ``reserves``: a reserve torque at
+    each disc, heavily weighted (:func:`~.formulation.reserve_weight`).
     """
     from importlib.metadata import version
 
@@ -130,14 +136,16 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
 
     def build():
         model = build_step_model(setup, bounds=bounds, cost=cost, dt=dt,
-                                 jerk_weight=jerk_weight, moving_base=moving_base)
+                                 jerk_weight=jerk_weight, moving_base=moving_base,
+                                 reserves=reserves)
         nlp = CasadiNLP(model, options=nlp_options)
         built.update(model=model, nlp=nlp, pos=_positions(nlp, model, jerk_weight))
         return {"nlp": nlp.parts(), "pos": built["pos"]}
 
     if cache:
         versions = {lib: version(lib) for lib in ("casadi", "pyomo", "sympy")}
-        versions["inputs"] = _inputs_key(setup, bounds, cost, dt, jerk_weight, moving_base)
+        versions["inputs"] = _inputs_key(setup, bounds, cost, dt, jerk_weight, moving_base,
+                                         reserves)
         parts = cached_pickle("step_problem", build, problem_key_sources(), versions)
     else:
         parts = build()

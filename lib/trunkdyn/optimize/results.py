@@ -103,6 +103,17 @@ def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
         tilt = np.degrees(ds["pelvis_motion"].sel(pelvis_dof="phi").values)
         out["moving_pelvis"] = True
         out["pelvis_tilt_range_deg"] = [float(tilt.min()), float(tilt.max())]
+        out["load_kg"] = float(ds.attrs.get("load_kg", 0.0))
+        tissues = np.array([l5s1_balance(ds, t)["demand_N_m"] for t in range(ds.sizes["time"])])
+        reserve = (ds["reserve_torque_N_m"].sel(disc="L5-S1").values
+                   if "reserve_torque_N_m" in ds else np.zeros_like(tissues))
+        net = tissues + reserve               # what muscles, discs, tissues, reserves supply
+        out["peak_l5s1_moment_Nm"] = float(net.max())
+        out["peak_l5s1_moment_time_s"] = float(ds["time"].values[int(np.argmax(net))])
+        if "reserve_torque_N_m" in ds:
+            out["reserve_share_peak"] = float(np.abs(reserve).max() / np.abs(net).max())
+            out["reserve_peak_Nm"] = {str(d): float(np.abs(ds["reserve_torque_N_m"].sel(
+                disc=d).values).max()) for d in ds["disc"].values}
     out.update({k: float(v) for k, v in (timings or {}).items()})
     if peak_python_bytes is not None:
         out["peak_python_MiB"] = peak_python_bytes / 2 ** 20

@@ -33,8 +33,8 @@ from .cycle_nlp import CycleNLP
 from .ipopt import SolveResult
 from ..config import DEFAULTS
 from .problem import StepProblem, step_problem
-from .starts import base_arrays, initial_guess, kinematics_arrays, predicted_start, step_params
-from .formulation import STATE, jerk_penalty
+from .starts import base_arrays, hand_arrays, initial_guess, kinematics_arrays, predicted_start, step_params
+from .formulation import STATE, jerk_penalty, reserve_forces, reserve_weight
 
 __all__ = ["StepProblem", "step_problem", "CycleSolution", "solve_per_step",
            "solve_simultaneous", "evaluate_solution", "to_dataset", "SCHEMES",
@@ -106,6 +106,19 @@ def _base_at(kin, t: int):
     return None if base is None else base[t]
 
 
+def _load_node(kin, t: int) -> list:
+    """The hand load at step ``t`` as a node force on the thorax for the Newton–Euler
+    residual (body 0, point, force; pelvis frame), or no node."""
+    hand = _hand_at(kin, t)
+    return [] if hand is None else [(0, hand[:2], hand[2:])]
+
+
+def _hand_at(kin, t: int):
+    """The load held in the hands at step ``t`` (point and force, pelvis frame), or None."""
+    hand = hand_arrays(kin)
+    return None if hand is None else hand[t]
+
+
 def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
                    look_ahead_steps: int = DEFAULTS.muscle_forces.look_ahead_steps,
                    progress: bool = False) -> CycleSolution:
@@ -153,7 +166,8 @@ def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool, bar) -> CycleS
     total = 0.0
     for t in range(n):
         prev = xs[-1] if xs else None
-        p = step_params(problem, th[t], thd[t], thdd[t], prev, base=_base_at(kin, t))
+        p = step_params(problem, th[t], thd[t], thdd[t], prev, base=_base_at(kin, t),
+                        hand=_hand_at(kin, t))
         kw = {}
         if t == 0:
             kw = dict(zip(("lbx", "ubx", "lbg", "ubg"), first))
@@ -216,7 +230,8 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
     th, thd, thdd = kinematics_arrays(kin)
     n = th.shape[0]
     pos = problem.pos
-    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t))
+    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t),
+                                   hand=_hand_at(kin, t))
                        for t in range(n)])
     cur = initial_guess(problem, kin)     # best guess per step: kept, planned or initial
     planned = 0                           # steps [0, planned) of cur come from solves
@@ -277,7 +292,8 @@ def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
     state, rates included; an open one from rest (:func:`first_step_bounds`)."""
     th, thd, thdd = kinematics_arrays(kin)
     n = th.shape[0]
-    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t))
+    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t),
+                                   hand=_hand_at(kin, t))
                        for t in range(n)])
     start = time.perf_counter()
     periodic = is_closed_cycle(kin)
@@ -366,18 +382,25 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
         if setup.passive_tissues:
             gen += _passive_terms(setup, q[t], qd[t], length[t], passive, lig, t,
                                   across, arms)
+        if "reserve" in problem.pos:
+            gen += np.asarray(reserve_forces(solution.x[t, problem.pos["reserve"]]), float)
         residual[t] = newton_euler_residual(setup.subject, setup.rest, q[t], qd[t], qdd[t],
                                             props=setup.props, gravity=setup.gravity,
-                                            base=_base_at(kin, t)) - gen
+                                            base=_base_at(kin, t),
+                                            muscle_nodes=_load_node(kin, t)) - gen
     slope = np.deg2rad(setup.sacral_slope_deg)
     base = base_arrays(kin)
-    comp, shear = s1_loads(q[:, geo.theta_index(NB - 1)], across,
+    hand = hand_arrays(kin)
+    comp, shear = s1_loads(q[:, geo.theta_index(NB - 1)],
+                           across if hand is None else across + hand[:, 2:],
                            setup.subject.trunk_weight_N, sacral_slope_rad=slope,
                            pelvis_tilt_rad=None if base is None else base[:, 0])
     discs = np.array([disc_loads(q[t], qd[t], setup.rest, setup.props) for t in range(n)])
     # the L5-S1 disc's force with inertia, in the same frame as the static sum
     disc_comp, disc_shear = turn_s1_loads(discs[:, NB - 1, 1], discs[:, NB - 1, 0], slope)
-    out = {"q": q, "qd": qd, "qdd": qdd, "alpha": alpha, "tension": tension,
+    out = {"reserve": solution.x[:, problem.pos["reserve"]] if "reserve" in problem.pos
+           else None,
+           "q": q, "qd": qd, "qdd": qdd, "alpha": alpha, "tension": tension,
            "length": length, "residual": residual, "compression": comp, "shear": shear,
            "disc_compression": disc_comp, "disc_shear": disc_shear,
            "discs": discs, "muscle_force_across_s1": across, "moment_arm": arms}
@@ -435,12 +458,21 @@ def jerk_penalty_of(problem: StepProblem, x: np.ndarray) -> float:
                      for row in np.asarray(x, float)))
 
 
+def reserve_cost_of(problem: StepProblem, x: np.ndarray) -> float:
+    """The reserves' term of the objective at ``x`` (n_steps, nx), W (0 without them)."""
+    if "reserve" not in problem.pos:
+        return 0.0
+    tau = np.asarray(x, float)[:, problem.pos["reserve"]]
+    return float(reserve_weight(problem.setup, problem.cost) * np.sum(tau ** 2))
+
+
 def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic: bool):
     """Per-subject results as an :class:`xarray.Dataset` (dims time, muscle, body, disc)."""
     import xarray as xr
 
     ev = evaluate_solution(problem, solution, kin)
     penalty = jerk_penalty_of(problem, solution.x)
+    reserve_cost = reserve_cost_of(problem, solution.x)
     setup = problem.setup
     mus = setup.muscles
     groups = list(mus.group_names())
@@ -493,7 +525,7 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
         attrs={
             "subject": setup.subject.id,
             "scheme": solution.scheme,
-            "objective_W": solution.objective - penalty,
+            "objective_W": solution.objective - penalty - reserve_cost,
             "jerk_penalty_W": penalty,
             "periodic": int(is_closed_cycle(kin) and solution.scheme == "simultaneous"),
             "ipopt_status": ",".join(sorted(set(solution.status))),
@@ -522,6 +554,19 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
                                              "acceleration forwards and upwards (m/s^2)"})
         ds = ds.assign_coords(pelvis_dof=list(BASE_NAMES))
         ds.attrs["moving_pelvis"] = 1
+    hand = hand_arrays(kin)
+    if hand is not None:
+        ds["hand_load"] = (("time", "hand_dof"), hand,
+                           {"long_name": "load held in the hands: point (m) and force on the "
+                                         "hands (N), pelvis frame"})
+        ds = ds.assign_coords(hand_dof=["p_y", "p_z", "F_y", "F_z"])
+        ds.attrs["load_kg"] = float(kin.attrs.get("load_kg", 0.0))
+    if "reserve" in problem.pos:
+        ds["reserve_torque_N_m"] = (("time", "disc"), -ev["reserve"],
+                                    {"long_name": "reserve torque at the disc on the body above, "
+                                                  "extension positive"})
+        ds.attrs["reserve_cost_W"] = reserve_cost
+        ds.attrs["reserve_weight_W_per_N2_m2"] = reserve_weight(setup, problem.cost)
     return ds
 
 

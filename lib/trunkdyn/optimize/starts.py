@@ -22,16 +22,19 @@ from ..errors import ComputeError, InputError
 from ..model import geometry as geo
 from .formulation import STATE
 
-__all__ = ["step_params", "base_arrays", "kinematics_arrays", "chain_origins", "initial_guess",
+__all__ = ["step_params", "base_arrays", "hand_arrays", "kinematics_arrays", "chain_origins", "initial_guess",
            "start_from_dataset", "predicted_start"]
 
 
-def step_params(problem, theta, theta_dot, theta_ddot, prev=None, base=None) -> np.ndarray:
+def step_params(problem, theta, theta_dot, theta_ddot, prev=None, base=None,
+                hand=None) -> np.ndarray:
     """The per-step NLP's parameter vector: the step's rotations and their rates, for a
     problem on a moving pelvis the pelvis's motion ``base`` at the step
     (:data:`trunkdyn.model.eom.BASE_NAMES`; required there, refused elsewhere) and, for a
     step linked to its predecessor by Newmark's rule, the previous step's translational
-    state ``prev`` (a decision vector of that step)."""
+    state ``prev`` (a decision vector of that step). ``hand``: a load held in the hands
+    (p_y, p_z, F_y, F_z, pelvis frame; :func:`~.formulation.hand_wrench`), none if None.
+    """
     p = np.zeros(len(problem.nlp.params))
     pos = problem.pos
     p[pos["theta"]], p[pos["theta_dot"]], p[pos["theta_ddot"]] = theta, theta_dot, theta_ddot
@@ -41,6 +44,9 @@ def step_params(problem, theta, theta_dot, theta_ddot, prev=None, base=None) -> 
                            "a problem on a moving pelvis needs the pelvis's motion (base)")
     if base is not None:
         p[pos["base"]] = base
+        p[pos["hand"]] = np.zeros(4) if hand is None else hand
+    elif hand is not None:
+        raise ComputeError("a load in the hands needs a problem on a moving pelvis (a drive)")
     if prev is not None:
         for name in STATE:
             p[pos[f"prev_{name}"]] = prev[pos[name]]
@@ -51,6 +57,12 @@ def base_arrays(kin):
     """The pelvis's motion at each step, shape (n_steps, 5) (:data:`trunkdyn.model.eom.
     BASE_NAMES`), of kinematics on a moving pelvis; None on a fixed one."""
     return np.asarray(kin["base"].values, float) if "base" in kin else None
+
+
+def hand_arrays(kin):
+    """A load held in the hands at each step, shape (n_steps, 4): its point and force in
+    the pelvis frame (m, N; :func:`trunkdyn.model.motion.hand_load`); None without one."""
+    return np.asarray(kin["hand_load"].values, float) if "hand_load" in kin else None
 
 
 def kinematics_arrays(kin):

@@ -64,12 +64,17 @@ def anthropometry_of(s) -> dict | None:
 
 
 def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None,
+                  load_kg: float = 0.0, reserves: bool | None = None,
                   measure_memory: bool = False, out=None, summary=None, sto=None):
     """Solve one subject's cycle by ``config.muscle_forces.scheme``: a Table 6.1 subject by
     number, or a :class:`~trunkdyn.model.anthropometry.Subject` made from its anthropometry
     (:func:`~trunkdyn.model.anthropometry.scaled_subject`, with its measured ``angles``;
     its Dataset and summary carry ``anthropometry``), on the SYNTHETIC cycle, measured
-    ``angles`` or a ``drive`` (a movement on a moving pelvis, :mod:`trunkdyn.io.drive`).
+    ``angles`` or a ``drive`` (a movement on a moving pelvis, :mod:`trunkdyn.io.drive`;
+    ``load_kg`` held in its hands). ``reserves`` (default: for a drive) adds a heavily
+    weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
+    reserve_forces`), so that a measured movement the muscles cannot carry still solves
+    and says how much they lack (``reserve_share_peak``).
     Returns (Dataset,
     summary dict), the summary with the machine's timings (:data:`~trunkdyn.optimize.
     results.TIMING_KEYS`). The Dataset goes to ``out`` (netCDF) and the summary without
@@ -86,10 +91,12 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     mf = config.muscle_forces
     if measure_memory:
         tracemalloc.start()
-    kin = assembly.cycle_kinematics(subject, mf.n_steps, angles, drive)
+    kin = assembly.cycle_kinematics(subject, mf.n_steps, angles, drive, load_kg=load_kg,
+                                    gravity=config.model.gravity_m_s2)
     setup = assembly.setup_for(subject, config.model, kin)
     t0 = time.perf_counter()
-    problem = assembly.problem_for(setup, kin, mf)
+    problem = assembly.problem_for(setup, kin, mf,
+                                   reserves=drive is not None if reserves is None else reserves)
     build_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     if mf.scheme == "per-step":
