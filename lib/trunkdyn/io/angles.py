@@ -162,6 +162,40 @@ def _check_time(t: np.ndarray, linenos: list[int], source: str) -> None:
                          f"{TIME_TOLERANCE:g} of it", source=source, where=f"line {linenos[k]}")
 
 
+def number_cell(cell: str, qty: str, source: str, lineno: int, col: int) -> float:
+    """The finite number in a CSV cell, or an :class:`InputError` naming the line and the
+    (0-based ``col``) column."""
+    cell = cell.strip()
+    try:
+        v = float(cell)
+    except ValueError:
+        raise InputError(f"{qty} value {cell[:30]!r} is not a number", source=source,
+                         where=f"line {lineno}, column {col + 1}") from None
+    if not math.isfinite(v):
+        raise InputError(f"{qty} value {cell!r} is not finite", source=source,
+                         where=f"line {lineno}, column {col + 1}")
+    return v
+
+
+def comment_table(text: str, attr_value=lambda key, value: value) -> tuple[dict, list]:
+    """The ``# key: value`` attributes before the header of a commented CSV (each value
+    through ``attr_value(key, value)``) and its other lines as ``(line number, cells)``,
+    the header first; blank and other ``#`` lines skipped."""
+    attrs: dict = {}
+    lines: list = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        stripped = line.strip()
+        if not stripped:
+            continue
+        if stripped.startswith("#"):
+            m = _ATTR_LINE.match(stripped)
+            if m and not lines:
+                attrs[m.group(1)] = attr_value(m.group(1), m.group(2).strip())
+            continue
+        lines.append((lineno, stripped.split(",")))
+    return attrs, lines
+
+
 def read_angle_file(path: str | os.PathLike) -> xr.Dataset:
     """Read and validate a CSV of time, trunk angle and lumbar angle.
 
@@ -199,20 +233,11 @@ def read_angle_file(path: str | os.PathLike) -> xr.Dataset:
     source = str(path)
     text = read_text_file(path, "an angle file")
 
-    attrs: dict = {}
+    attrs, lines = comment_table(text, _attr_value)
     columns = None
     rows: list[list[float]] = []
     linenos: list[int] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        stripped = line.strip()
-        if not stripped:
-            continue
-        if stripped.startswith("#"):
-            m = _ATTR_LINE.match(stripped)
-            if m and columns is None:
-                attrs[m.group(1)] = _attr_value(m.group(1), m.group(2).strip())
-            continue
-        cells = stripped.split(",")
+    for lineno, cells in lines:
         if columns is None:
             columns = _parse_header(cells, source, lineno)
             ncol = len(cells)
@@ -223,16 +248,7 @@ def read_angle_file(path: str | os.PathLike) -> xr.Dataset:
         row = []
         for qty in ("time", "trunk", "lumbar"):
             col, factor = columns[qty]
-            cell = cells[col].strip()
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InputError(f"{qty} value {cell[:30]!r} is not a number",
-                                 source=source, where=f"line {lineno}, column {col + 1}") from None
-            if not math.isfinite(v):
-                raise InputError(f"{qty} value {cell!r} is not finite", source=source,
-                                 where=f"line {lineno}, column {col + 1}")
-            row.append(v * factor)
+            row.append(number_cell(cells[col], qty, source, lineno, col) * factor)
         rows.append(row)
         linenos.append(lineno)
     if columns is None:

@@ -33,7 +33,8 @@ import numpy as np
 import xarray as xr
 
 from ..errors import InputError
-from .angles import LUMBAR_RANGE_DEG, MIN_SAMPLES, TRUNK_RANGE_DEG, _check_range, _check_time
+from .angles import (LUMBAR_RANGE_DEG, MIN_SAMPLES, TRUNK_RANGE_DEG, _check_range,
+                     _check_time, comment_table, number_cell)
 from .atomic import atomic_path
 
 __all__ = ["COLUMNS", "REQUIRED", "PELVIS_RANGE_DEG", "drive_dataset", "read_drive_file",
@@ -55,7 +56,6 @@ PELVIS_RANGE_DEG: tuple[float, float] = (-45.0, 110.0)
 _UNITS = {"time": {"s": 1.0, "ms": 1e-3}, "angle": {"deg": math.pi / 180.0, "rad": 1.0},
           "length": {"m": 1.0, "mm": 1e-3}}
 _COLUMN = re.compile(r"^(time|pelvis_y|pelvis_z|pelvis|trunk|lumbar|hand_y|hand_z)_([a-z]+)$")
-_ATTR_LINE = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*:\s*(.*)$")
 HEADER = "time_s,pelvis_deg,pelvis_y_m,pelvis_z_m,trunk_deg,lumbar_deg[,hand_y_m,hand_z_m]"
 
 
@@ -130,17 +130,9 @@ def read_drive_file(path: str | os.PathLike) -> xr.Dataset:
 
     source = str(path)
     text = read_text_file(path, "a drive file")
-    attrs, columns, rows, linenos = {}, None, [], []
-    for lineno, line in enumerate(text.splitlines(), start=1):
-        s = line.strip()
-        if not s:
-            continue
-        if s.startswith("#"):
-            m = _ATTR_LINE.match(s)
-            if m and columns is None:
-                attrs[m.group(1)] = m.group(2).strip()
-            continue
-        cells = s.split(",")
+    attrs, lines = comment_table(text)
+    columns, rows, linenos = None, [], []
+    for lineno, cells in lines:
         if columns is None:
             columns, ncol = _parse_header(cells, source, lineno), len(cells)
             continue
@@ -149,15 +141,7 @@ def read_drive_file(path: str | os.PathLike) -> xr.Dataset:
                              where=f"line {lineno}")
         row = {}
         for qty, (col, factor) in columns.items():
-            cell = cells[col].strip()
-            try:
-                v = float(cell)
-            except ValueError:
-                raise InputError(f"{qty} value {cell[:30]!r} is not a number", source=source,
-                                 where=f"line {lineno}, column {col + 1}") from None
-            if not math.isfinite(v):
-                raise InputError(f"{qty} value {cell!r} is not finite", source=source,
-                                 where=f"line {lineno}, column {col + 1}")
+            v = number_cell(cells[col], qty, source, lineno, col)
             row[qty] = v * factor
         rows.append(row)
         linenos.append(lineno)

@@ -544,22 +544,11 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
                    {"long_name": "the solve's bounds (the bound set's, in SI)"})
     ds = ds.assign_coords(coordinate=["y", "z"], side=["lower", "upper"])
     _options_to_dataset(ds, setup, ev)
-    base = base_arrays(kin)
-    if base is not None:
-        from ..model.eom import BASE_NAMES
-
-        ds["pelvis_motion"] = (("time", "pelvis_dof"), base,
-                               {"long_name": "the pelvis's prescribed motion: forward tilt "
-                                             "(rad) and its rates, the origin's lab "
-                                             "acceleration forwards and upwards (m/s^2)"})
-        ds = ds.assign_coords(pelvis_dof=list(BASE_NAMES))
+    if "base" in kin:                              # the pelvis's prescribed motion
+        ds = ds.assign(pelvis_motion=kin["base"].reset_coords(drop=True))
         ds.attrs["moving_pelvis"] = 1
-    hand = hand_arrays(kin)
-    if hand is not None:
-        ds["hand_load"] = (("time", "hand_dof"), hand,
-                           {"long_name": "load held in the hands: point (m) and force on the "
-                                         "hands (N), pelvis frame"})
-        ds = ds.assign_coords(hand_dof=["p_y", "p_z", "F_y", "F_z"])
+    if "hand_load" in kin:                         # a load in the hands
+        ds = ds.assign(hand_load=kin["hand_load"].reset_coords(drop=True))
         ds.attrs["load_kg"] = float(kin.attrs.get("load_kg", 0.0))
     if "reserve" in problem.pos:
         ds["reserve_torque_N_m"] = (("time", "disc"), -ev["reserve"],
