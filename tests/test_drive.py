@@ -336,3 +336,51 @@ def test_reserves_take_what_the_muscles_cannot(lift_cycles):
     assert s0["reserve_share_peak"] < 0.05                # the lift alone: muscles suffice
     assert s1["reserve_share_peak"] > s0["reserve_share_peak"]
     assert s1["max_activation"]["ES"] > 0.9               # the extensors near their limit
+
+
+@pytest.mark.parametrize("drop, load, message", [
+    (("LASI",), 0, "pelvis: missing LASI"),
+    (("LFIN", "RFIN", "LWRA", "LWRB", "RWRA", "RWRB"), 15,
+     "a load in the hands (15 kg) needs the hands' position, and the drive has none"),
+])
+def test_bad_recordings_for_the_model_exit_2_naming_the_problem(capsys, tmp_path, drop, load,
+                                                               message):
+    bad = _without(drop, tmp_path)
+    code = cli_main(["muscle-forces", "--mass-kg", "81.7", "--height-m", "1.73",
+                     "--recording", str(bad), "--load-kg", str(load), "--steps", "6",
+                     "--out", str(tmp_path / "o.nc")])
+    cap = capsys.readouterr()
+    _one_line_error(subprocess.CompletedProcess([], code, cap.out, cap.err), message)
+    assert not (tmp_path / "o.nc").exists()
+
+
+def test_a_directory_of_recordings_gives_one_result_each(capsys, tmp_path):
+    """`--recordings DIR` with its subjects table: each recording as the single command
+    solves it (the same figures), results named after the files; a bad table exits 2."""
+    import json
+    import shutil
+
+    shutil.copy(LIFT, tmp_path / "lift.c3d")
+    shutil.copy(DATA / "gait_small.c3d", tmp_path / "walk.c3d")
+    (tmp_path / "subjects.csv").write_text("file,mass_kg,height_m,sex,load_kg,standing\n"
+                                           "lift.c3d,81.7,1.73,male,15,\nwalk.c3d,70,1.75,,,\n")
+    code = cli_main(["muscle-forces", "--recordings", str(tmp_path), "--steps", "6",
+                     "--workers", "0", "--out", str(tmp_path / "out"), "--json"])
+    cap = capsys.readouterr()
+    assert code == 0, cap.err
+    rows = json.loads(cap.out)["recordings"]
+    assert [r["recording"].rsplit("/", 1)[-1] for r in rows] == ["lift.c3d", "walk.c3d"]
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == [
+        "lift.json", "lift.nc", "walk.json", "walk.nc"]
+    code = cli_main(["muscle-forces", "--mass-kg", "81.7", "--height-m", "1.73",
+                     "--recording", str(tmp_path / "lift.c3d"), "--load-kg", "15",
+                     "--steps", "6", "--json"])
+    single = json.loads(capsys.readouterr().out)
+    assert code == 0 and rows[0]["peak_l5s1_moment_Nm"] == single["peak_l5s1_moment_Nm"]
+    assert rows[1]["load_kg"] == 0.0 and rows[1]["peak_l5s1_moment_Nm"] < rows[0][
+        "peak_l5s1_moment_Nm"] / 3                          # walking asks far less
+    (tmp_path / "subjects.csv").write_text("file,mass\nlift.c3d,81.7\n")
+    code = cli_main(["muscle-forces", "--recordings", str(tmp_path), "--workers", "0"])
+    cap = capsys.readouterr()
+    _one_line_error(subprocess.CompletedProcess([], code, cap.out, cap.err),
+                    "needs the columns file, mass_kg, height_m")

@@ -69,7 +69,8 @@ from .segments.recording import c3d_recording
 from .segments.rigidity import UNIT_MM, drop_outliers
 from .topdown import lumbar_joint_centre
 
-__all__ = ["LUMBAR_RULE", "GAIT_BACK_OFFSET_M", "CUTOFF_HZ", "recording_drive", "mot_drive"]
+__all__ = ["LUMBAR_RULE", "GAIT_BACK_OFFSET_M", "CUTOFF_HZ", "recording_drive", "mot_drive",
+           "drive_of"]
 
 #: How the lumbar angle is taken from skin markers (module docstring).
 LUMBAR_RULE = ("lumbar angle = thorax flexion relative to the pelvis (no marker between "
@@ -345,3 +346,45 @@ def mot_drive(storage, *, source: str = "", l5s1_offset_m=GAIT_BACK_OFFSET_M,
                          pelvis_z_m=_smooth(z, fs, cutoff_hz),
                          trunk_rad=_smooth(trunk, fs, cutoff_hz),
                          lumbar_rad=_smooth(lumbar, fs, cutoff_hz), source=str(src), **attrs)
+
+
+def drive_of(path, *, standing=None, markers=None, fs: float | None = None,
+             max_gap_s: float = DEFAULTS.preprocess.max_gap_s,
+             rigid_tolerance_mm: float = DEFAULTS.preprocess.rigid_tolerance_mm,
+             cutoff_hz: float | None = CUTOFF_HZ, sex: str = "male", l5s1_offset_m=None):
+    """The drive of a file: a ``.c3d`` recording (:func:`recording_drive`; ``standing`` a
+    standing trial's path, ``markers`` a marker map's path or mapping) or OpenSim
+    coordinates, ``.mot``/``.sto`` (:func:`mot_drive`). Options that do not apply to the
+    file's kind are an :class:`InputError`."""
+    import os
+
+    suffix = os.path.splitext(str(path))[1].lower()
+    if suffix == ".c3d":
+        from .io import read_c3d
+        from .segments import read_marker_map
+
+        if l5s1_offset_m is not None:
+            raise InputError("--l5s1-offset-m applies to OpenSim coordinates only (a C3D "
+                             "file's lumbar joint centre comes from its pelvis markers)")
+        if sex not in ("male", "female"):
+            raise InputError(f"sex must be male or female, got {sex!r}")
+        mapping = (read_marker_map(markers) if isinstance(markers, (str, os.PathLike))
+                   else markers)
+        return recording_drive(read_c3d(path),
+                               standing=None if standing is None else read_c3d(standing),
+                               markers=mapping, fs=fs, max_gap_s=max_gap_s,
+                               rigid_tolerance_mm=rigid_tolerance_mm, cutoff_hz=cutoff_hz,
+                               sex=sex)
+    if suffix in (".mot", ".sto"):
+        from .io.opensim import read_storage
+
+        for given, what in ((standing, "--standing"), (markers, "--markers"), (fs, "--fs")):
+            if given is not None:
+                raise InputError(f"{what} applies to C3D recordings, not to OpenSim "
+                                 "coordinates", source=str(path))
+        offset = GAIT_BACK_OFFSET_M if l5s1_offset_m is None else tuple(l5s1_offset_m)
+        return mot_drive(read_storage(path), source=str(path), l5s1_offset_m=offset,
+                         cutoff_hz=cutoff_hz)
+    raise InputError(f"a drive is made from a .c3d recording or OpenSim coordinates "
+                     f"(.mot, .sto); got a {suffix or 'file without a suffix'}",
+                     source=str(path))

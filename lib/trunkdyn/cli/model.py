@@ -86,6 +86,16 @@ def _args_muscle_forces(p):
     who.add_argument("--subject-file", default=None, metavar="SUBJECT_YAML",
                      help="a subject of its own from a file: mass_kg, height_m (or "
                           "torso_length_m), sex")
+    who.add_argument("--recordings", default=None, metavar="DIR",
+                     help="every recording of a directory with its subjects.csv (file, "
+                          "mass_kg, height_m, sex, load_kg, standing), in parallel; --out is "
+                          "then a directory")
+    p.add_argument("--workers", type=int, default=None,
+                   help="with --recordings: local worker processes (default: params "
+                        "compute.workers)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="with --recordings: a running Dask scheduler (default: "
+                        "$TRUNKDYN_SCHEDULER, else params compute.scheduler_address)")
     p.add_argument("--height-m", type=float, default=None, help="with --mass-kg: stature, m")
     p.add_argument("--torso-length-m", type=float, default=None,
                    help="with --mass-kg: measured torso length (C7 to the mid-hip joint "
@@ -101,6 +111,13 @@ def _args_muscle_forces(p):
     p.add_argument("--drive", default=None, metavar="DRIVE_CSV",
                    help="a movement on a moving pelvis: a drive file of trunkdyn cycle "
                         "(pelvis tilt and position, trunk and lumbar angles, hands)")
+    p.add_argument("--recording", default=None, metavar="FILE",
+                   help="a measured movement: .c3d with anatomical markers (or OpenSim "
+                        ".mot), made into a drive as by trunkdyn cycle")
+    p.add_argument("--standing", default=None, metavar="C3D",
+                   help="with --recording: the subject's standing trial (reference posture)")
+    p.add_argument("--markers", default=None, metavar="MAP_YAML",
+                   help="with --recording: a marker map (ROLE: label lines)")
     p.add_argument("--load-kg", type=float, default=0.0,
                    help="with --drive: a mass held in the hands, kg (needs the drive's hands)")
     p.add_argument("--reserves", action=argparse.BooleanOptionalAction, default=None,
@@ -129,14 +146,28 @@ def _model_subject(args):
                          subject_file=args.subject_file)
 
 
+def _run_recordings(args, config):
+    from ..stages.muscle_forces import recordings_forces
+
+    rows = recordings_forces(args.recordings, config, out_dir=args.out,
+                             scheduler_address=args.scheduler, workers=args.workers)
+    text = "\n".join(f"{r['recording']}: peak L5/S1 moment {r['peak_l5s1_moment_Nm']:.1f} N·m, "
+                     f"max compression {r['max_compression_N']:.0f} N, reserves "
+                     f"{100 * r['reserve_share_peak']:.0f} % of the peak" for r in rows)
+    return {"recordings": rows}, text
+
+
 def _run_muscle_forces(args):
     config = config_for(args, _MUSCLE_FIELDS)
     _single_threaded_blas()
     from ..stages.muscle_forces import muscle_forces
 
+    if args.recordings is not None:
+        return _run_recordings(args, config)
     _, summ = muscle_forces(_model_subject(args), config, angles=args.angles,
                             drive=args.drive, load_kg=args.load_kg, reserves=args.reserves,
-                            out=args.out,
+                            recording=args.recording, standing=args.standing,
+                            markers=args.markers, sex=args.sex or "male", out=args.out,
                             summary=args.summary, sto=args.sto)
     who = (f"subject {summ['subject']}" if "anthropometry" not in summ else
            f"a subject of {summ['anthropometry']['total_mass_kg']:g} kg, torso "

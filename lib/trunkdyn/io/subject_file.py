@@ -1,4 +1,5 @@
-"""Subject files: a subject's anthropometry for the trunk model, as YAML.
+"""Subject files: a subject's anthropometry for the trunk model, as YAML; and the subjects
+table of a directory of recordings (:func:`read_subjects_table`).
 
 .. code-block:: yaml
 
@@ -17,7 +18,7 @@ import yaml
 
 from ..errors import InputError
 
-__all__ = ["FIELDS", "read_subject_file"]
+__all__ = ["FIELDS", "read_subject_file", "TABLE_COLUMNS", "read_subjects_table"]
 
 #: The keys of a subject file and their types.
 FIELDS = {"mass_kg": float, "height_m": float, "torso_length_m": float, "sex": str}
@@ -53,3 +54,53 @@ def read_subject_file(path) -> dict:
             raise InputError(f"{key} must be text, got {value!r}", source=src)
         out[key] = kind(value)
     return out
+
+
+#: Columns of a recordings directory's subjects table (``subjects.csv``): the recording's
+#: file name in the directory and its subject; ``sex``, ``load_kg``, ``standing`` (a
+#: standing trial's file name) may be left out or empty.
+TABLE_COLUMNS = ("file", "mass_kg", "height_m", "sex", "load_kg", "standing")
+
+
+def read_subjects_table(path) -> list[dict]:
+    """The rows of a subjects table (:data:`TABLE_COLUMNS`; CSV with a header), each as
+    ``{"file", "mass_kg", "height_m", "sex", "load_kg", "standing"}`` (numbers as floats,
+    ``sex`` male unless given, ``load_kg`` 0, ``standing`` None), or an
+    :class:`InputError` naming the line."""
+    import csv
+    import io as _io
+
+    from .validate import read_text_file
+
+    src = str(path)
+    reader = csv.DictReader(_io.StringIO(read_text_file(path, "a subjects table")))
+    header = [h.strip() for h in (reader.fieldnames or [])]
+    missing = [c for c in ("file", "mass_kg", "height_m") if c not in header]
+    unknown = [c for c in header if c not in TABLE_COLUMNS]
+    if missing or unknown:
+        raise InputError("needs the columns file, mass_kg, height_m (and may have sex, "
+                         "load_kg, standing); "
+                         + (f"missing {', '.join(missing)}" if missing else
+                            f"unknown {', '.join(unknown)}"), source=src, where="line 1")
+    rows = []
+    for k, raw in enumerate(reader, start=2):
+        row = {h.strip(): (v or "").strip() for h, v in raw.items() if h is not None}
+        where = f"line {k}"
+        if not row["file"]:
+            raise InputError("has no file name", source=src, where=where)
+        out = {"file": row["file"], "sex": row.get("sex") or "male",
+               "standing": row.get("standing") or None}
+        for key, default in (("mass_kg", None), ("height_m", None), ("load_kg", 0.0)):
+            text = row.get(key, "")
+            if not text and default is not None:
+                out[key] = default
+                continue
+            try:
+                out[key] = float(text)
+            except ValueError:
+                raise InputError(f"{key} {text!r} is not a number", source=src,
+                                 where=where) from None
+        rows.append(out)
+    if not rows:
+        raise InputError("lists no recordings", source=src)
+    return rows

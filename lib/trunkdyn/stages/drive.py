@@ -5,12 +5,10 @@ JSON summary."""
 from __future__ import annotations
 
 import json
-import os
 
 import numpy as np
 
 from ..config import DEFAULTS, Preprocess
-from ..errors import InputError
 
 __all__ = ["cycle", "drive_summary"]
 
@@ -47,40 +45,13 @@ def cycle(path, out=None, *, standing=None, markers=None, fs: float | None = Non
           sex: str = "male", l5s1_offset_m=None) -> tuple[dict, object]:
     """The drive of ``path`` (``.c3d``, or OpenSim's ``.mot``/``.sto``), written to ``out``
     (CSV, atomically) if given. Returns ``(summary, Dataset)``."""
-    from .. import drive as dr
+    from ..drive import drive_of
     from ..io.drive import write_drive_file
 
-    suffix = os.path.splitext(str(path))[1].lower()
-    if suffix == ".c3d":
-        from ..io import read_c3d
-        from ..segments import read_marker_map
-
-        if l5s1_offset_m is not None:
-            raise InputError("--l5s1-offset-m applies to OpenSim coordinates only (a C3D "
-                             "file's lumbar joint centre comes from its pelvis markers)")
-        if sex not in ("male", "female"):
-            raise InputError(f"sex must be male or female, got {sex!r}")
-        mapping = (read_marker_map(markers) if isinstance(markers, (str, os.PathLike))
-                   else markers)
-        ds = dr.recording_drive(read_c3d(path),
-                                standing=None if standing is None else read_c3d(standing),
-                                markers=mapping, fs=fs, max_gap_s=preprocess.max_gap_s,
-                                rigid_tolerance_mm=preprocess.rigid_tolerance_mm,
-                                cutoff_hz=cutoff_hz, sex=sex)
-    elif suffix in (".mot", ".sto"):
-        from ..io.opensim import read_storage
-
-        for given, what in ((standing, "--standing"), (markers, "--markers"), (fs, "--fs")):
-            if given is not None:
-                raise InputError(f"{what} applies to C3D recordings, not to OpenSim "
-                                 "coordinates", source=str(path))
-        offset = dr.GAIT_BACK_OFFSET_M if l5s1_offset_m is None else tuple(l5s1_offset_m)
-        ds = dr.mot_drive(read_storage(path), source=str(path), l5s1_offset_m=offset,
-                          cutoff_hz=cutoff_hz)
-    else:
-        raise InputError(f"a drive is made from a .c3d recording or OpenSim coordinates "
-                         f"(.mot, .sto); got a {suffix or 'file without a suffix'}",
-                         source=str(path))
+    ds = drive_of(path, standing=standing, markers=markers, fs=fs,
+                  max_gap_s=preprocess.max_gap_s,
+                  rigid_tolerance_mm=preprocess.rigid_tolerance_mm, cutoff_hz=cutoff_hz,
+                  sex=sex, l5s1_offset_m=l5s1_offset_m)
     summ = drive_summary(ds)
     if out is not None:
         write_drive_file(ds, out)

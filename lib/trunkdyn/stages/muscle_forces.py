@@ -18,7 +18,7 @@ from ..runtime.log import get_logger
 
 _log = get_logger(__name__)
 
-__all__ = ["muscle_forces", "anthropometry_of", "model_subject"]
+__all__ = ["muscle_forces", "anthropometry_of", "model_subject", "recordings_forces"]
 
 
 def model_subject(subject: int | None = None, *, mass_kg=None, height_m=None,
@@ -64,14 +64,17 @@ def anthropometry_of(s) -> dict | None:
 
 
 def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None,
-                  load_kg: float = 0.0, reserves: bool | None = None,
+                  load_kg: float = 0.0, reserves: bool | None = None, recording=None,
+                  standing=None, markers=None, sex: str = "male",
                   measure_memory: bool = False, out=None, summary=None, sto=None):
     """Solve one subject's cycle by ``config.muscle_forces.scheme``: a Table 6.1 subject by
     number, or a :class:`~trunkdyn.model.anthropometry.Subject` made from its anthropometry
     (:func:`~trunkdyn.model.anthropometry.scaled_subject`, with its measured ``angles``;
     its Dataset and summary carry ``anthropometry``), on the SYNTHETIC cycle, measured
     ``angles`` or a ``drive`` (a movement on a moving pelvis, :mod:`trunkdyn.io.drive`;
-    ``load_kg`` held in its hands). ``reserves`` (default: for a drive) adds a heavily
+    ``load_kg`` held in its hands; or a ``recording``, .c3d with its ``standing`` trial
+    and ``markers`` map, or OpenSim's .mot, made into a drive by
+    :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre). ``reserves`` (default: for a drive) adds a heavily
     weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
     reserve_forces`), so that a measured movement the muscles cannot carry still solves
     and says how much they lack (``reserve_share_peak``).
@@ -89,6 +92,15 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
 
     config = config.resolved()
     mf = config.muscle_forces
+    if recording is not None:
+        from ..drive import drive_of
+        from ..errors import InputError
+
+        if drive is not None or angles is not None:
+            raise InputError("give the movement once: a recording, a drive or an angle file")
+        drive = drive_of(recording, standing=standing, markers=markers,
+                         max_gap_s=config.preprocess.max_gap_s,
+                         rigid_tolerance_mm=config.preprocess.rigid_tolerance_mm, sex=sex)
     if measure_memory:
         tracemalloc.start()
     kin = assembly.cycle_kinematics(subject, mf.n_steps, angles, drive, load_kg=load_kg,
@@ -128,3 +140,54 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
         summ["sto_files"] = [str(p) for p in write_cycle(ds, sto)]
     write_outputs(ds, summ, out, summary, results.TIMING_KEYS)
     return ds, summ
+
+
+def _one_recording(row: dict, *, directory: str, config: Config, out_dir) -> dict:
+    """One row of a subjects table through :func:`muscle_forces` (a worker's task)."""
+    from pathlib import Path
+
+    from ..model.anthropometry import scaled_subject
+
+    src = Path(directory) / row["file"]
+    stem = Path(row["file"]).stem
+    out = summ_path = None
+    if out_dir is not None:
+        out, summ_path = Path(out_dir) / f"{stem}.nc", Path(out_dir) / f"{stem}.json"
+    subject = scaled_subject(row["mass_kg"], row["height_m"], sex=row["sex"])
+    _, summ = muscle_forces(subject, config, recording=src,
+                            standing=None if row["standing"] is None
+                            else Path(directory) / row["standing"],
+                            load_kg=row["load_kg"], sex=row["sex"], out=out,
+                            summary=summ_path)
+    return {"recording": str(src), **summ}
+
+
+def recordings_forces(directory, config: Config = DEFAULTS, *, out_dir=None,
+                      scheduler_address: str | None = None, workers: int | None = None,
+                      progress: bool = False) -> list[dict]:
+    """Every recording of a lab's directory through the model on its moving pelvis, in
+    parallel (:func:`trunkdyn.runtime.parallel.map_items`: a local Dask cluster of
+    ``workers``, default ``compute.workers``, or the scheduler at ``scheduler_address``).
+
+    The directory holds the recordings and ``subjects.csv``
+    (:func:`trunkdyn.io.subject_file.read_subjects_table`: file, mass_kg, height_m, sex,
+    load_kg, standing). Each is solved as :func:`muscle_forces` with its subject scaled
+    from its anthropometry; with ``out_dir`` its Dataset and summary are written there as
+    ``<file stem>.nc`` and ``.json``. Returns the summaries, in the table's order, each with
+    ``recording``."""
+    from functools import partial
+    from pathlib import Path
+
+    from ..io.subject_file import read_subjects_table
+    from ..runtime import parallel
+
+    rows = read_subjects_table(Path(directory) / "subjects.csv")
+    if out_dir is not None:
+        Path(out_dir).mkdir(parents=True, exist_ok=True)
+    task = partial(_one_recording, directory=str(directory), config=config,
+                   out_dir=None if out_dir is None else str(out_dir))
+    return parallel.map_items(task, rows,
+                              scheduler_address=scheduler_address
+                              or parallel.scheduler_address(config.compute),
+                              workers=config.compute.workers if workers is None else workers,
+                              progress=progress, label="recordings")
