@@ -15,7 +15,7 @@ from trunkdyn.model import geometry as geo
 from trunkdyn.model import motion
 from trunkdyn.model.muscles import myotorso_muscles
 from trunkdyn.model.statics import rest_lengths
-from trunkdyn.optimize import cycle_nlp, step_nlp, translate
+from trunkdyn.optimize import cycle_nlp, step_nlp, symbolic, translate
 from trunkdyn.optimize import formulation as fm
 from trunkdyn.optimize import schemes as sc, starts
 from trunkdyn.synth.cycles import synthetic_cycle
@@ -96,7 +96,7 @@ def test_eom_cse_has_only_operations_pyomo_converts_directly():
     reciprocal into a float power (``x**0.5``, ``x**-1.0``), another CasADi graph."""
     import sympy as sp
 
-    _, _, repl, reduced = fm._eom_cse()
+    _, _, repl, reduced = symbolic.eom_cse()
     kinds, exponents = set(), set()
     for e in [e for _, e in repl] + list(reduced):
         for node in sp.preorder_traversal(e):
