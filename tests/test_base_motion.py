@@ -170,3 +170,11 @@ def test_a_moving_pelvis_needs_its_motion_and_a_fixed_one_refuses_it():
     fixed = assembly.problem_for(setup, fixed_kin, DEFAULTS.muscle_forces)
     with pytest.raises(ComputeError, match="for a problem on a fixed pelvis"):
         starts.step_params(fixed, th[0], thd[0], thdd[0], base=eom.FIXED_BASE)
+
+
+def test_the_level_demand_on_a_pelvis_at_rest_is_the_fixed_ones(model):
+    q, qd, qdd, base = _state(8)
+    fixed = ne.level_demand(model.subject, q, qd, qdd, gravity=G)
+    assert ne.level_demand(model.subject, q, qd, qdd, gravity=G,
+                           base=eom.FIXED_BASE) == pytest.approx(fixed, rel=1e-12)
+    assert abs(ne.level_demand(model.subject, q, qd, qdd, gravity=G, base=base) - fixed) > 1.0

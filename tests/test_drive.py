@@ -272,7 +272,7 @@ def test_the_lift_through_the_model_on_its_moving_pelvis(capsys, tmp_path):
     assert summ["moving_pelvis"] is True and summ["synthetic"] is False
     assert summ["ipopt_status"] == "Solve_Succeeded" and summ["max_eom_residual"] < 1e-6
     assert 55 < summ["pelvis_tilt_range_deg"][1] < 65
-    # the extensors carry the bent trunk (no hand load, head and arms in this model yet)
+    # the extensors carry the bent trunk, its head and arms (no hand load here)
     assert summ["max_activation"]["ES"] > 0.2 and summ["max_compression_N"] > 1000
 
 
@@ -305,37 +305,48 @@ def lift_cycles(tmp_path_factory):
 
 
 def test_a_load_in_the_hands_adds_its_moment_about_l5s1(lift_cycles):
-    """The box's force at the hands (pelvis frame) times its lever about the L5/S1 centre of
-    moments is what the tissues and reserves must add: the net moments with and without it
-    differ by that, step by step, to 10 % of the box's largest moment (29-78 N·m). The rest, 1-6
-    N·m, is the change of the model's own gravity, inertia and disc terms between the two
-    solutions, whose translations differ by 1-2 mm (measured: the sums of the equations'
-    rotation rows, Σ_b E_θb, differ by 1.0-6.2 N·m). The reserves and the load's node close
-    the Newton–Euler check."""
+    """At every step of the lift with the 15-kg box, the net L5/S1 moment that muscles, the
+    disc and reserves supply equals, by the superstructure's angular momentum, the moment
+    of gravity and inertia of the bodies above the joint on the moving pelvis (Newton–Euler
+    in the lab, :func:`trunkdyn.model.newton_euler.level_demand`, independent of the
+    optimisation) plus the box's: its force at the hands times its lever about the L5/S1
+    centre of moments. The reserves and the load's node also close the Newton–Euler check."""
+    from trunkdyn.model.anthropometry import scaled_subject, with_head_arms
+    from trunkdyn.model.newton_euler import level_demand
     from trunkdyn.optimize.results import l5s1_balance
 
-    (ds0, s0), (ds1, s1) = lift_cycles[0.0], lift_cycles[15.0]
+    (_, s0), (ds1, s1) = lift_cycles[0.0], lift_cycles[15.0]
     assert s1["load_kg"] == 15.0 and s1["max_eom_residual"] < 1e-6
-
-    def net(ds):
-        t = range(ds.sizes["time"])
-        return np.array([l5s1_balance(ds, k)["demand_N_m"] for k in t]) \
-            + ds["reserve_torque_N_m"].sel(disc="L5-S1").values
-
+    subject = with_head_arms(scaled_subject(81.7, 1.73))
+    n = ds1.sizes["time"]
+    net = np.array([l5s1_balance(ds1, k)["demand_N_m"] for k in range(n)]) \
+        + ds1["reserve_torque_N_m"].sel(disc="L5-S1").values
     hand = ds1["hand_load"].values
     oy, oz = ds1["y_m"].sel(body="L5").values, ds1["z_m"].sel(body="L5").values
     flexion = (hand[:, 1] - oz) * hand[:, 2] - (hand[:, 0] - oy) * hand[:, 3]
-    added = net(ds1) - net(ds0)
     assert np.all(flexion > 20.0)                        # the box is in front: it flexes
-    assert np.abs(added - flexion).max() < 0.1 * flexion.max()
+    q, qd, qdd = (np.zeros((n, 18)) for _ in range(3))
+    q[:, 0::3], q[:, 1::3], q[:, 2::3] = (ds1[v].values for v in ("theta_rad", "y_m", "z_m"))
+    qd[:, 1::3], qd[:, 2::3] = ds1["y_dot_m_s"].values, ds1["z_dot_m_s"].values
+    qdd[:, 1::3], qdd[:, 2::3] = ds1["y_ddot_m_s2"].values, ds1["z_ddot_m_s2"].values
+    from trunkdyn.model import motion
+    kin = motion.resample_drive(recording_drive(read_c3d(LIFT)), n)
+    qd[:, 0::3], qdd[:, 0::3] = kin["theta_dot"].values, kin["theta_ddot"].values
+    demand = np.array([level_demand(subject, q[k], qd[k], qdd[k], gravity=9.81,
+                                    base=ds1["pelvis_motion"].values[k]) for k in range(n)])
+    np.testing.assert_allclose(net, demand + flexion, rtol=1e-6, atol=1e-6)
     assert s1["peak_l5s1_moment_Nm"] > s0["peak_l5s1_moment_Nm"] + 30
 
 
 def test_reserves_take_what_the_muscles_cannot(lift_cycles):
+    """The lift's subject with head and arms: the extensors at full activation and the
+    reserves carrying a large share (the L5-S1 disc's compression is capped by its axial
+    spring under the translation bound: docs/decisions.md); more with the box. Where the
+    muscles suffice, a walk, the reserves stay near zero (the recordings test)."""
     (_, s0), (_, s1) = lift_cycles[0.0], lift_cycles[15.0]
-    assert s0["reserve_share_peak"] < 0.05                # the lift alone: muscles suffice
-    assert s1["reserve_share_peak"] > s0["reserve_share_peak"]
+    assert s1["reserve_share_peak"] > s0["reserve_share_peak"] > 0.2
     assert s1["max_activation"]["ES"] > 0.9               # the extensors near their limit
+    assert max(s1["max_compression_N"], s0["max_compression_N"]) < 2500.0   # the cap
 
 
 @pytest.mark.parametrize("drop, load, message", [
@@ -379,6 +390,7 @@ def test_a_directory_of_recordings_gives_one_result_each(capsys, tmp_path):
     assert code == 0 and rows[0]["peak_l5s1_moment_Nm"] == single["peak_l5s1_moment_Nm"]
     assert rows[1]["load_kg"] == 0.0 and rows[1]["peak_l5s1_moment_Nm"] < rows[0][
         "peak_l5s1_moment_Nm"] / 3                          # walking asks far less
+    assert rows[1]["reserve_share_peak"] < 0.01             # and the muscles suffice
     (tmp_path / "subjects.csv").write_text("file,mass\nlift.c3d,81.7\n")
     code = cli_main(["muscle-forces", "--recordings", str(tmp_path), "--workers", "0"])
     cap = capsys.readouterr()

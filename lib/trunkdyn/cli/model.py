@@ -120,6 +120,9 @@ def _args_muscle_forces(p):
                    help="with --recording: a marker map (ROLE: label lines)")
     p.add_argument("--load-kg", type=float, default=0.0,
                    help="with --drive: a mass held in the hands, kg (needs the drive's hands)")
+    p.add_argument("--head-arms", action=argparse.BooleanOptionalAction, default=None,
+                   help="head and arms joined to the thorax (default: with --drive or "
+                        "--recording; otherwise params model.head_arms)")
     p.add_argument("--reserves", action=argparse.BooleanOptionalAction, default=None,
                    help="a heavily weighted reserve torque at each disc (default: with "
                         "--drive), reported as reserve_share_peak")
@@ -166,6 +169,7 @@ def _run_muscle_forces(args):
         return _run_recordings(args, config)
     _, summ = muscle_forces(_model_subject(args), config, angles=args.angles,
                             drive=args.drive, load_kg=args.load_kg, reserves=args.reserves,
+                            head_arms=args.head_arms,
                             recording=args.recording, standing=args.standing,
                             markers=args.markers, sex=args.sex or "male", out=args.out,
                             summary=args.summary, sto=args.sto)

@@ -177,7 +177,7 @@ def newton_euler_residual(subject: Subject, rest, q, qd, qdd, muscle_nodes=(),
 
 
 def level_demand(subject: Subject, q, qd, qdd, level: int = NB - 1,
-                 gravity: float = GRAVITY_M_S2) -> float:
+                 gravity: float = GRAVITY_M_S2, base=None) -> float:
     """The moment the tissues must supply about a level's centre of moments, N·m,
     extension positive: that of gravity and inertia of the superstructure, the bodies
     0 … ``level`` above the disc below body ``level`` (default L5–S1), about the centre of
@@ -188,12 +188,21 @@ def level_demand(subject: Subject, q, qd, qdd, level: int = NB - 1,
     load; in the flexion-positive convention of this module the tissues' extension moment
     is then Σ_b (G_b − O) × (−m_b g e_z) − Σ_b [I_b θ̈_b + (G_b − O) × m_b a_{G_b}]. The
     centres of mass and their accelerations are those of the chain's own recursion
-    (:func:`body_accelerations`), independent of the Lagrange equations.
+    (:func:`body_accelerations`), independent of the Lagrange equations. With ``base`` (a
+    moving pelvis, :data:`~.eom.BASE_NAMES`) the accelerations are the lab's minus gravity,
+    turned into the pelvis frame (:func:`_lab_accelerations`), and the angular ones gain φ̈.
     """
     q, qd, qdd = (np.asarray(v, float) for v in (q, qd, qdd))
     k = body_accelerations(q, qd, qdd, subject.height, subject.com)
     o = k["origin"][level]
     out = 0.0
+    if base is not None:
+        acc, spin = _lab_accelerations(k, qd, base, gravity)
+        for b in range(level + 1):
+            r = k["com"][b] - o
+            out -= (subject.inertia[b] * (qdd[geo.theta_index(b)] + spin)
+                    + _moment(r, subject.mass[b] * acc[b]))
+        return float(out)
     for b in range(level + 1):
         r = k["com"][b] - o
         m = subject.mass[b]

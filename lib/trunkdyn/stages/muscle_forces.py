@@ -64,7 +64,8 @@ def anthropometry_of(s) -> dict | None:
 
 
 def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None,
-                  load_kg: float = 0.0, reserves: bool | None = None, recording=None,
+                  load_kg: float = 0.0, reserves: bool | None = None,
+                  head_arms: bool | None = None, recording=None,
                   standing=None, markers=None, sex: str = "male",
                   measure_memory: bool = False, out=None, summary=None, sto=None):
     """Solve one subject's cycle by ``config.muscle_forces.scheme``: a Table 6.1 subject by
@@ -77,7 +78,9 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre). ``reserves`` (default: for a drive) adds a heavily
     weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
     reserve_forces`), so that a measured movement the muscles cannot carry still solves
-    and says how much they lack (``reserve_share_peak``).
+    and says how much they lack (``reserve_share_peak``). ``head_arms`` (default: for a
+    drive, else ``model.head_arms``) joins head and arms to the thorax
+    (:func:`~trunkdyn.model.anthropometry.with_head_arms`): a measured body has them.
     Returns (Dataset,
     summary dict), the summary with the machine's timings (:data:`~trunkdyn.optimize.
     results.TIMING_KEYS`). The Dataset goes to ``out`` (netCDF) and the summary without
@@ -101,6 +104,11 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
         drive = drive_of(recording, standing=standing, markers=markers,
                          max_gap_s=config.preprocess.max_gap_s,
                          rigid_tolerance_mm=config.preprocess.rigid_tolerance_mm, sex=sex)
+    if head_arms is None:
+        head_arms = True if drive is not None else config.model.head_arms
+    if head_arms != config.model.head_arms:
+        config = config.updated({"model": {"head_arms": bool(head_arms)}}).resolved()
+        mf = config.muscle_forces
     if measure_memory:
         tracemalloc.start()
     kin = assembly.cycle_kinematics(subject, mf.n_steps, angles, drive, load_kg=load_kg,
