@@ -24,10 +24,14 @@ needs_opensim = pytest.mark.skipif(importlib.util.find_spec("opensim") is None,
 
 
 def _in_opensim(code: str, *args) -> dict:
-    """Run ``code`` (which prints one JSON object) in a child Python with opensim."""
-    proc = subprocess.run([sys.executable, "-c", "import json, sys\nimport opensim\n"
-                           + textwrap.dedent(code), *map(str, args)],
-                          capture_output=True, text=True, timeout=120)
+    """Run ``code`` (which prints one JSON object) in a child Python with opensim, in a
+    temporary directory (OpenSim writes its ``opensim.log`` where it runs)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as where:
+        proc = subprocess.run([sys.executable, "-c", "import json, sys\nimport opensim\n"
+                               + textwrap.dedent(code), *map(str, args)],
+                              capture_output=True, text=True, timeout=120, cwd=where)
     assert proc.returncode == 0, proc.stderr[-2000:]
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
