@@ -89,10 +89,6 @@ _WRISTS = ("LWRA", "LWRB", "RWRA", "RWRB")
 _UP = np.array([0.0, 0.0, 1.0])
 
 
-def _unit(v):
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
 def _smooth(x, fs, cutoff_hz):
     if cutoff_hz is None:
         return np.asarray(x, float)
@@ -253,11 +249,11 @@ def recording_drive(content, *, standing=None, markers: dict | None = None,
               "lumbar_joint_centre": f"Dumas & Wojtusch (2018), {sex}, from the ASIS and "
                                      + ("the PSIS" if back != ["SACR"] else "SACR"),
               "hands": hand_what, "cutoff_hz": "none" if cutoff_hz is None else float(cutoff_hz)}
+    flexion = _smooth(flexion, rate, cutoff_hz)        # trunk and lumbar angle (LUMBAR_RULE)
     return drive_dataset(rec["time"].values, pelvis_rad=_smooth(pelvis_angle, rate, cutoff_hz),
                          pelvis_y_m=_smooth(y, rate, cutoff_hz),
-                         pelvis_z_m=_smooth(z, rate, cutoff_hz),
-                         trunk_rad=_smooth(flexion, rate, cutoff_hz),
-                         lumbar_rad=_smooth(flexion, rate, cutoff_hz), hand_y_m=hy, hand_z_m=hz,
+                         pelvis_z_m=_smooth(z, rate, cutoff_hz), trunk_rad=flexion,
+                         lumbar_rad=flexion, hand_y_m=hy, hand_z_m=hz,
                          source=str(content.source), synthetic=int(content.synthetic), **attrs)
 
 
@@ -335,6 +331,8 @@ def mot_drive(storage, *, source: str = "", l5s1_offset_m=GAIT_BACK_OFFSET_M,
     dx, dy = l5s1_offset_m
     y = tx + dx * np.cos(tilt) - dy * np.sin(tilt)
     z = ty + dx * np.sin(tilt) + dy * np.cos(tilt)
+    lumbar_s = _smooth(lumbar, fs, cutoff_hz)
+    trunk_s = lumbar_s if trunk is lumbar else _smooth(trunk, fs, cutoff_hz)
     attrs = {"format": "OpenSim", "sampling_rate_hz": fs,
              "reference_posture": "the OpenSim model's default pose (coordinates zero)",
              "lumbar_rule": rule,
@@ -344,8 +342,7 @@ def mot_drive(storage, *, source: str = "", l5s1_offset_m=GAIT_BACK_OFFSET_M,
     return drive_dataset(t, pelvis_rad=_smooth(-tilt, fs, cutoff_hz),
                          pelvis_y_m=_smooth(y - y[0], fs, cutoff_hz),
                          pelvis_z_m=_smooth(z, fs, cutoff_hz),
-                         trunk_rad=_smooth(trunk, fs, cutoff_hz),
-                         lumbar_rad=_smooth(lumbar, fs, cutoff_hz), source=str(src), **attrs)
+                         trunk_rad=trunk_s, lumbar_rad=lumbar_s, source=str(src), **attrs)
 
 
 def drive_of(path, *, standing=None, markers=None, fs: float | None = None,
