@@ -159,12 +159,14 @@ model:
     # gamma of the active force-length curve exp(-(L/L_o - 1)^2/gamma) (Thelen 2003, eq. 3:
     # 0.45)
     active_shape: 0.45
-  # posture at which the disc springs are unloaded (rest lengths, eqs. 5.7-5.9), per subject
-  # 1-5: cycle_start (the cycle's first posture), upright (Appendix C's) or mean (the
-  # cycle's mean posture). Default cycle_start, upright for subject 2 (trunkdyn choice, the
-  # posture with which each subject's cycle is feasible: docs/decisions.md, 'Disc rest
-  # posture per subject')
-  rest_posture: [cycle_start, upright, cycle_start, cycle_start, cycle_start]
+  # posture at which the disc springs are unloaded (rest lengths, eqs. 5.7-5.9), one rule
+  # for every subject: standing (the subject's own standing posture: the first posture of a
+  # cycle, which starts from the upright stance of Chapter 3's protocol; a drive's
+  # reference, its standing trial), cycle_start (the cycle's first posture), upright (every
+  # angle zero, Appendix C's) or mean (the cycle's mean posture). Trunkdyn choice with
+  # reserves at every disc (muscle_forces.reserves): docs/decisions.md, 'One rest posture
+  # for every subject'
+  rest_posture: standing
   project_oblique_force: false # scale oblique PCSAs by their sagittal fraction (trunkdyn option)
   # oblique aponeurosis points: straight (rib cage or iliac crest to the linea alba's end on
   # the other body, riding on both; trunkdyn fix) or myotorso (fixed on one body: EO1 and
@@ -249,6 +251,16 @@ muscle_forces:
   # iterations, the anatomical profile's subject 3 about 850: docs/decisions.md, 'The
   # anatomical profile')
   max_iter: 3000
+  # a reserve torque at each disc (OpenSim's reserve actuators), heavily weighted, so that
+  # every cycle solves and says how much the muscles lack (reserve_share_peak); false: the
+  # muscles alone. Trunkdyn choice: docs/decisions.md, 'One rest posture for every subject'
+  reserves: true
+  # N*m, the reserves' optimal torque: a reserve torque tau costs as the most expensive
+  # fascicle at full activation (eq. 5.18) times (tau / reserve_torque_N_m)^2 (OpenSim's
+  # optimal force of a reserve actuator). 0.1, trunkdyn choice, measured: the feasible
+  # cycles' optima move by at most 5e-4 (1 N*m: 3.6 %): docs/decisions.md, 'One rest posture
+  # for every subject'
+  reserve_torque_N_m: 0.1
   # W s^6/m^2, weight of the translational jerk in the objective: w (da/dt)^2 per body,
   # direction and step, added to eq. 5.18's metabolic power, so the translations'
   # accelerations follow the movement instead of alternating from step to step (the 33-ms

@@ -133,7 +133,9 @@ def test_the_jerk_term_smooths_the_translations_and_is_reported_apart(closed_cyc
     power = sum(metabolic_power(a, problem.setup.mass_kg, problem.cost) for a in alpha)
     assert ds.attrs["objective_W"] == pytest.approx(power, rel=1e-9)
     assert ds.attrs["jerk_penalty_W"] > 0
-    assert ds.attrs["objective_W"] + ds.attrs["jerk_penalty_W"] == pytest.approx(sol.objective)
+    # the solver's objective is the power, the jerk term and the reserves' cost
+    assert (ds.attrs["objective_W"] + ds.attrs["jerk_penalty_W"]
+            + ds.attrs.get("reserve_cost_W", 0.0)) == pytest.approx(sol.objective)
     lim = problem.nlp.ubx[problem.pos["ay_mm_s2"]].min(), problem.nlp.ubx[problem.pos["az_mm_s2"]].min()
     assert smooth["max_acceleration_y_mm_s2"] < lim[0] and smooth["max_acceleration_z_mm_s2"] < lim[1]
     assert closed_cycle[0.0][2].attrs["jerk_penalty_W"] == 0.0

@@ -190,7 +190,7 @@ def test_stiffer_discs_resist_a_given_deformation_more(tiny_muscle_results, step
     it more, in proportion.
 
     The rest lengths come from equilibrium in the rest posture q_0 (the cycle's start for
-    subject 1, model.rest_posture): the six discs carry the weight above them there, loads
+    every subject by model.rest_posture): the six discs carry the weight above them there, loads
     that statics fixes whatever the stiffness. A spring's load at posture q is then its
     load at q_0 plus k (l(q) − l(q_0)) (eq. 5.6), so at the flexed posture of step 3 a
     stiffer disc departs further from its rest-posture load, by exactly 1.2 times, in the
@@ -199,6 +199,7 @@ def test_stiffer_discs_resist_a_given_deformation_more(tiny_muscle_results, step
     from trunkdyn.model import discs as dk
     from trunkdyn.model import geometry as geo
     from trunkdyn.model.anthropometry import subject
+    from trunkdyn.optimize import assembly
     from trunkdyn.optimize.assembly import cycle_kinematics as kinematics
 
     r = tiny_muscle_results
@@ -209,7 +210,7 @@ def test_stiffer_discs_resist_a_given_deformation_more(tiny_muscle_results, step
     assert view.solved and view.max_eom_residual < 1e-6
     assert {k: view.parameters[k] for k in stiff} == stiff
     assert _largest_change(view, step_3) > 1e-4
-    assert config.model.rest_posture[0] == "cycle_start"
+    assert assembly.rest_posture(1, config.model) == "cycle_start"
     kin = kinematics(1, config.muscle_forces.n_steps)
     q_rest = geo.standing_q(subject(1).disc_height)
     q_rest[0::3] = kin["theta"].values[-1]

@@ -152,16 +152,20 @@ def test_the_command_line_overrides_the_recordings_model():
     assert (c.model.profile, c.muscle_forces.n_steps) == ("anatomical", 7)
 
 
-def test_a_drive_rests_at_its_reference_posture():
-    """A subject of its own on a drive has its disc springs unloaded where the drive's
-    angles are zero (its standing trial); on an angle file at the cycle's start."""
+def test_one_rest_posture_rule_for_every_subject():
+    """The standing rule unloads the disc springs where a drive's angles are zero (its
+    standing trial) and at an angle file's first posture, for a Table 6.1 subject as for
+    one of its own; another rule is taken as it is."""
     from trunkdyn.model import anthropometry as an
     from trunkdyn.optimize import assembly
 
     own = an.scaled_subject(81.7, 1.73)
-    assert assembly.rest_posture(own, moving=True) == "upright"
-    assert assembly.rest_posture(own) == "cycle_start"
-    assert assembly.rest_posture(1, moving=True) == DEFAULTS.model.rest_posture[0]
+    assert DEFAULTS.model.rest_posture == "standing"
+    for who in (own, 1, 2, 3, 4, 5):
+        assert assembly.rest_posture(who, moving=True) == "upright"
+        assert assembly.rest_posture(who) == "cycle_start"
+    upright = DEFAULTS.model.updated({"rest_posture": "upright"}, where="model")
+    assert assembly.rest_posture(2, upright) == "upright" == assembly.rest_posture(own, upright)
 
 
 # ---- the chapter's references -------------------------------------------------------------

@@ -33,9 +33,9 @@ def _random_state(rng, s):
 def test_options_are_off_by_default_and_leave_the_setup_unchanged():
     m = DEFAULTS.model
     assert (m.head_arms, m.passive_tissues, m.sacral_slope_deg) == (False, False, 0.0)
-    from trunkdyn.optimize.assembly import setup_for
+    from trunkdyn.optimize.assembly import cycle_kinematics, setup_for
 
-    setup = setup_for(2, m)
+    setup = setup_for(2, m, cycle_kinematics(2))
     s = an.subject(2)
     assert setup.subject.thorax_com_m is None and setup.ligaments is None
     assert not setup.passive_tissues and setup.sacral_slope_deg == 0.0
@@ -51,12 +51,13 @@ def test_off_adds_no_variable_and_no_expression_to_the_step_model():
     """With passive tissues off the Pyomo step model has the components it had (no
     passive wrench), and the same constraint count as with the option's code absent."""
     from trunkdyn.optimize.formulation import build_step_model
-    from trunkdyn.optimize.assembly import setup_for
+    from trunkdyn.optimize.assembly import cycle_kinematics, setup_for
 
-    model = build_step_model(setup_for(2, DEFAULTS.model))
+    kin = cycle_kinematics(2)
+    model = build_step_model(setup_for(2, DEFAULTS.model, kin))
     assert not hasattr(model, "passive_wrench")
     on = build_step_model(setup_for(2, DEFAULTS.model.updated(
-        {"passive_tissues": True}, where="model")))
+        {"passive_tissues": True}, where="model"), kin))
     assert hasattr(on, "passive_wrench")
     assert len(list(on.component_data_objects())) > len(list(model.component_data_objects()))
 
@@ -207,11 +208,12 @@ def test_sacral_slope_range_is_checked():
 
 def test_passive_muscles_alone_has_no_ligaments():
     from trunkdyn.stages.model_options import option_config
-    from trunkdyn.optimize.assembly import setup_for
+    from trunkdyn.optimize.assembly import cycle_kinematics, setup_for
 
-    setup = setup_for(2, option_config("passive_muscles").model)
+    kin = cycle_kinematics(2)
+    setup = setup_for(2, option_config("passive_muscles").model, kin)
     assert setup.passive_tissues and setup.ligaments is None
-    assert setup_for(2, option_config("passive_tissues").model).ligaments is not None
+    assert setup_for(2, option_config("passive_tissues").model, kin).ligaments is not None
 
 
 def test_option_config_and_unknown_option():
@@ -242,12 +244,13 @@ def test_literature_rows_are_cited_and_listed_in_the_readme():
     assert w["ratio"] == pytest.approx(w["flexed"] / w["standing"])
 
 
-def test_penalty_config_uses_appendix_b_bounds_and_upright_rest():
+def test_penalty_config_uses_appendix_b_bounds_upright_rest_and_no_reserves():
     from trunkdyn.stages.penalty import penalty_config
 
     cfg = penalty_config(DEFAULTS, 12)
     assert cfg.muscle_forces.bound_set == "appendix_b" and cfg.muscle_forces.n_steps == 12
-    assert set(cfg.model.rest_posture) == {"upright"}
+    assert cfg.model.rest_posture == "upright" and not cfg.muscle_forces.reserves
+    assert DEFAULTS.muscle_forces.reserves
 
 
 def test_penalty_step_is_no_worse_than_the_exact_step():

@@ -195,7 +195,16 @@ def test_simultaneous_scheme_satisfies_the_model(problem):
     power = (ds.muscle_mass_kg * (37 * np.sin(ds.activation * np.pi / 2)
                                   + 55.5 * (1 - np.cos(ds.activation * np.pi / 2)))).sum()
     assert float(power) == pytest.approx(ds.attrs["objective_W"], rel=1e-6)
-    assert ds.attrs["objective_W"] + ds.attrs["jerk_penalty_W"] == pytest.approx(sol.objective)
+    # the solver's objective is the power, the jerk term and the reserves' cost (P_max
+    # (τ/τ_opt)² per disc and step, recomputed here)
+    tau = ds["reserve_torque_N_m"].values
+    reserve = prob.reserve_weight * float((tau ** 2).sum())
+    # eq. 5.18 at α = 1 of the heaviest fascicle, over the optimal torque of 0.1 N·m
+    p_max = float(ds.muscle_mass_kg.max()) * (37 + 55.5)
+    assert prob.reserve_weight == pytest.approx(p_max / 0.1 ** 2, rel=1e-12)
+    assert reserve == pytest.approx(ds.attrs["reserve_cost_W"], rel=1e-12)
+    assert (ds.attrs["objective_W"] + ds.attrs["jerk_penalty_W"]
+            + reserve) == pytest.approx(sol.objective)
     assert ds.attrs["periodic"] == 0                     # a part of the cycle: open, from rest
     # the problem's bounds hold (the configured set, muscle_forces.bound_set)
     b = prob.bounds
@@ -333,7 +342,7 @@ def test_an_infeasible_step_is_an_error_naming_it():
     weak = act.HillParameters(stress_Pa=1e3)          # 0.1 N/cm²: muscles cannot hold the trunk
     kin = motion.resample_cycle(synthetic_cycle(1)).isel(time=slice(20, 23))
     setup = fm.make_setup(s, myotorso_muscles(s), hill=weak)
-    prob = sc.step_problem(setup)
+    prob = sc.step_problem(setup, reserves=False)       # the muscles alone
     with pytest.raises(SolverError, match=r"step 1 \(t = 0\.700 s\).*Ipopt says"):
         sc.solve_per_step(prob, kin)
 
@@ -364,7 +373,10 @@ def test_solved_cycle_pulls_and_its_moments_balance_the_lagrange_equations(tiny_
     e = TrunkModel(setup.subject, setup.rest, setup.props, setup.gravity).residual(q, qd, qdd)
     muscles = sum(v for k, v in pm["moment_N_m"].items() if k != "discs")
     assert abs(muscles) > 5.0                                   # the muscles do carry load
-    assert muscles == pytest.approx(-e[0::3].sum(), abs=1e-5)
+    # with the reserve torque at L5–S1 (extension positive; those of the discs above act
+    # on two bodies each, and cancel in the sum of the θ rows)
+    reserve = float(ds["reserve_torque_N_m"].sel(disc="L5-S1").values[t])
+    assert muscles + reserve == pytest.approx(-e[0::3].sum(), abs=1e-5)
     assert sum(pm["share"].values()) == pytest.approx(1.0)
 
 
@@ -389,8 +401,9 @@ def test_the_l5s1_balance_closes_with_the_disc_couple_at_every_step(tiny_muscle_
         # 5e-6 N·m: Ipopt lets an activation at its lower bound reach −1e-8, and the
         # reported tensions are those of activations clipped to [0, 1] (docs/decisions.md,
         # "Both loads at S1, and the disc's whole moment": 2.4e-6 N·m over subject 1's cycle)
-        assert sum(bal["moment_N_m"].values()) == pytest.approx(demand, abs=5e-6), t
-        assert bal["demand_N_m"] == pytest.approx(demand, abs=5e-6)
+        reserve = float(ds["reserve_torque_N_m"].sel(disc="L5-S1").values[t])
+        assert sum(bal["moment_N_m"].values()) + reserve == pytest.approx(demand, abs=5e-6), t
+        assert bal["demand_N_m"] + reserve == pytest.approx(demand, abs=5e-6)
         couple = bal["disc_parts_N_m"]["couple"]
         assert bal["moment_N_m"]["discs"] == pytest.approx(
             bal["disc_parts_N_m"]["spring_damper"] + couple, abs=1e-12)
@@ -450,15 +463,16 @@ def test_compiled_chain_gives_the_same_derivatives(problem, monkeypatch, tmp_pat
 
 
 def _onset_problem(sid: int, force_length: str):
-    """Subject ``sid``'s configured model with ``model.hill.force_length`` set, and the
-    first 16 steps of its cycle (0-0.5 s: flexion onset)."""
+    """Subject ``sid``'s configured model with ``model.hill.force_length`` set, without
+    reserves (whether the muscles alone can balance it), and the first 16 steps of its
+    cycle (0-0.5 s: flexion onset)."""
     from trunkdyn.config import DEFAULTS
     from trunkdyn.optimize import assembly as mf
 
     model = DEFAULTS.model.updated({"hill": {"force_length": force_length}}, where="model")
     kin = mf.cycle_kinematics(sid)
     setup = mf.setup_for(sid, model, kin)
-    return mf.problem_for(setup, kin), kin.isel(time=slice(0, 16))
+    return mf.problem_for(setup, kin, reserves=False), kin.isel(time=slice(0, 16))
 
 
 def test_subject_5_solves_flexion_onset_with_the_active_force_length_floor():

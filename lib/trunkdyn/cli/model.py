@@ -129,8 +129,8 @@ def _args_muscle_forces(p):
                    help="head and arms joined to the thorax (default: with --drive or "
                         "--recording; otherwise params model.head_arms)")
     p.add_argument("--reserves", action=argparse.BooleanOptionalAction, default=None,
-                   help="a heavily weighted reserve torque at each disc (default: with "
-                        "--drive), reported as reserve_share_peak")
+                   help="a heavily weighted reserve torque at each disc (default: params "
+                        "muscle_forces.reserves, on), reported as reserve_share_peak")
     add_params(p, "model, muscle_forces")
     _add_profile_option(p)
     p.add_argument("--bound-set", choices=("appendix_b", "relaxed"), default=None,

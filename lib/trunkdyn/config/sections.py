@@ -219,7 +219,7 @@ class Strength(Section):
                             "75.01 %); the spine-stability stages' matrix entry")
 
 
-RestPosture = Literal["cycle_start", "upright", "mean"]
+RestPosture = Literal["standing", "cycle_start", "upright", "mean"]
 
 
 class AnatomicalProfile(Section):
@@ -274,14 +274,17 @@ class Model(Section):
     gravity_m_s2: PositiveFloat = Field(9.81, description="m/s^2 (reproduces Appendix C's standing compression)")
     discs: DiscProperties = DiscProperties()
     hill: HillParameters = HillParameters()
-    rest_posture: tuple[RestPosture, RestPosture, RestPosture, RestPosture, RestPosture] = Field(
-        ("cycle_start", "upright", "cycle_start", "cycle_start", "cycle_start"),
-        description="posture at which the disc springs are unloaded (rest lengths, eqs. "
-                    "5.7-5.9), per subject 1-5: cycle_start (the cycle's first posture), "
-                    "upright (Appendix C's) or mean (the cycle's mean posture). Default "
-                    "cycle_start, upright for subject 2 (trunkdyn choice, the posture with "
-                    "which each subject's cycle is feasible: docs/decisions.md, 'Disc rest "
-                    "posture per subject')")
+    rest_posture: RestPosture = Field(
+        "standing", description="posture at which the disc springs are unloaded (rest lengths, "
+                                "eqs. 5.7-5.9), one rule for every subject: standing (the "
+                                "subject's own standing posture: the first posture of a "
+                                "cycle, which starts from the upright stance of Chapter 3's "
+                                "protocol; a drive's reference, its standing trial), "
+                                "cycle_start (the cycle's first posture), upright (every angle "
+                                "zero, Appendix C's) or mean (the cycle's mean posture). "
+                                "Trunkdyn choice with reserves at every disc "
+                                "(muscle_forces.reserves): docs/decisions.md, 'One rest "
+                                "posture for every subject'")
     project_oblique_force: bool = Field(False, description="scale oblique PCSAs by their sagittal fraction (trunkdyn option)")
     abdominal_wall: Literal["straight", "myotorso"] = Field(
         "straight", description="oblique aponeurosis points: straight (rib cage or iliac crest "
@@ -416,6 +419,19 @@ class MuscleForces(Section):
         3000, description="Ipopt's iteration limit of a cycle (Ipopt's default; the study's "
                           "cycles take 40-300 iterations, the anatomical profile's subject 3 "
                           "about 850: docs/decisions.md, 'The anatomical profile')")
+    reserves: bool = Field(
+        True, description="a reserve torque at each disc (OpenSim's reserve actuators), "
+                          "heavily weighted, so that every cycle solves and says how much "
+                          "the muscles lack (reserve_share_peak); false: the muscles alone. "
+                          "Trunkdyn choice: docs/decisions.md, 'One rest posture for every "
+                          "subject'")
+    reserve_torque_N_m: PositiveFloat = Field(
+        0.1, description="N*m, the reserves' optimal torque: a reserve torque tau costs as "
+                         "the most expensive fascicle at full activation (eq. 5.18) times "
+                         "(tau / reserve_torque_N_m)^2 (OpenSim's optimal force of a reserve "
+                         "actuator). 0.1, trunkdyn choice, measured: the feasible cycles' "
+                         "optima move by at most 5e-4 (1 N*m: 3.6 %): docs/decisions.md, "
+                         "'One rest posture for every subject'")
     jerk_weight: NonNegativeFloat = Field(
         0.1, description="W s^6/m^2, weight of the translational jerk in the objective: "
                           "w (da/dt)^2 per body, direction and step, added to eq. 5.18's "

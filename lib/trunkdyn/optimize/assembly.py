@@ -70,18 +70,17 @@ def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, ang
 
 
 def rest_posture(subject, model: Model = DEFAULTS.model, *, moving: bool = False) -> str:
-    """The disc springs' rest posture of a subject: ``model.rest_posture`` of a Table 6.1
-    subject; for one given by its anthropometry on a measured movement (``moving``: a drive
-    on a moving pelvis) upright, the drive's reference posture (its standing trial, else its
-    first frame), where its angles are zero; on an angle file the cycle's start, the posture
-    of four of the five (with upright rest lengths two of them cannot be solved:
-    docs/decisions.md, "Disc rest posture per subject")."""
-    from ..model import anthropometry as an
-
-    sid = an.preset_id(subject)
-    if sid is None:
+    """The posture at which a subject's disc springs are unloaded, by ``model.rest_posture``
+    (one rule for every subject): ``standing``, the subject's own standing posture, is the
+    drive's reference (``upright``: its standing trial, else its first frame, where its
+    angles are zero) for a movement on a moving pelvis (``moving``) and the cycle's first
+    posture (``cycle_start``) on an angle file, a cycle that starts from the upright
+    stance of Chapter 3's protocol; the other rules are returned as they are. ``subject``
+    is accepted for the callers' symmetry (the rule does not depend on it)."""
+    rule = model.rest_posture
+    if rule == "standing":
         return "upright" if moving else "cycle_start"
-    return model.rest_posture[sid - 1]
+    return rule
 
 
 def setup_for(subject, model: Model = DEFAULTS.model, kin=None, *, cache: bool = True):
@@ -162,17 +161,17 @@ def strength_setup(setup, strength=DEFAULTS.model.strength):
 
 
 def problem_for(setup, kin, muscle_forces: MuscleForces = DEFAULTS.muscle_forces, *,
-                reserves: bool = False):
+                reserves: bool | None = None):
     """The translated per-step problem of a setup (:func:`setup_for`) for the kinematics
-    ``kin``, with the bounds, cost and Ipopt tolerance of ``muscle_forces``; on a moving
-    pelvis where ``kin`` carries its motion (``base``, :func:`trunkdyn.model.motion.
-    resample_drive`); with ``reserves``, a reserve torque at each disc."""
+    ``kin``, with the bounds, cost, reserves and Ipopt tolerance of ``muscle_forces``; on a
+    moving pelvis where ``kin`` carries its motion (``base``, :func:`trunkdyn.model.motion.
+    resample_drive`); ``reserves`` (default ``muscle_forces.reserves``): a reserve torque at
+    each disc."""
     from . import schemes as sc
 
-    if "base" in kin or reserves:
-        return muscle_forces.feed(sc.step_problem, setup, dt=float(kin.attrs["step_s"]),
-                                  moving_base="base" in kin, reserves=reserves)
-    return muscle_forces.feed(sc.step_problem, setup, dt=float(kin.attrs["step_s"]))
+    over = {} if reserves is None else {"reserves": bool(reserves)}
+    return muscle_forces.feed(sc.step_problem, setup, dt=float(kin.attrs["step_s"]),
+                              moving_base="base" in kin, **over)
 
 
 def bound_caps(subject: int, config: Config = DEFAULTS, bound_set: str | None = None) -> dict:

@@ -214,13 +214,20 @@ def reserve_forces(torques) -> list:
     return out
 
 
-def reserve_weight(setup: Setup, cost: CostParameters = COST) -> float:
-    """The reserves' cost coefficient, W/(N·m)²: a reserve torque τ costs P_max (τ/1 N·m)²
+def reserve_weight(setup: Setup, cost: CostParameters = COST,
+                   reserve_torque_N_m: float = DEFAULTS.muscle_forces.reserve_torque_N_m
+                   ) -> float:
+    """The reserves' cost coefficient, W/(N·m)²: a reserve torque τ costs P_max (τ/τ_opt)²
     with P_max the metabolic power of the setup's most expensive fascicle at full
-    activation (eq. 5.18 at α = 1) — OpenSim's convention of reserves with an optimal
-    force of 1 N·m, whose control costs as a fully active muscle's (static optimisation,
-    Σ a²), in this model's metabolic units: they act only where the muscles cannot."""
-    return float(np.max(metabolic_power_each(np.ones(setup.n_muscles), setup.mass_kg, cost)))
+    activation (eq. 5.18 at α = 1) and τ_opt = ``reserve_torque_N_m`` — OpenSim's convention
+    of reserve actuators, whose control at an optimal force τ_opt costs as a fully active
+    muscle's (static optimisation, Σ a²), in this model's metabolic units. A muscle's
+    marginal cost is positive at zero activation (eq. 5.18's sine term) and a reserve's is
+    zero, so a small τ_opt keeps the reserves to where the muscles cannot act."""
+    if not reserve_torque_N_m > 0:
+        raise ValueError(f"reserve_torque_N_m must be positive, got {reserve_torque_N_m!r}")
+    p_max = float(np.max(metabolic_power_each(np.ones(setup.n_muscles), setup.mass_kg, cost)))
+    return p_max / float(reserve_torque_N_m) ** 2
 
 
 def metabolic_power_each(alpha, mass_kg, cost: CostParameters = COST) -> np.ndarray:
@@ -485,7 +492,8 @@ def jerk_penalty(jy_mm_s3, jz_mm_s3, weight: float):
 def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                      cost: CostParameters = COST, dt: float = STEP_S,
                      jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight,
-                     moving_base: bool = False, reserves: bool = False):
+                     moving_base: bool = False, reserves: bool = False,
+                     reserve_torque_N_m: float = DEFAULTS.muscle_forces.reserve_torque_N_m):
     """One time step of the dissertation's per-step scheme, parametrised by mutable Params.
 
     Parameters ``theta``, ``theta_dot``, ``theta_ddot`` (rad, rad/s, rad/s², per body) and
@@ -496,7 +504,8 @@ def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     the origin's acceleration), set with the kinematics, and the Params ``hand`` (p_y, p_z,
     F_y, F_z: a load held in the hands, pelvis frame; zero without one) load the thorax.
     With ``reserves`` a reserve torque at each disc (``model.reserve``, N·m) makes every
-    step feasible, at a cost (:func:`reserve_weight`) added to the objective. The objective is the metabolic power
+    step feasible, at a cost (:func:`reserve_weight`, optimal torque
+    ``reserve_torque_N_m``) added to the objective. The objective is the metabolic power
     (``model.power``, eq. 5.18) plus, with ``jerk_weight`` > 0, the translational jerk
     term (``model.jerk_penalty``, :func:`jerk_penalty`).
     """
@@ -522,7 +531,8 @@ def build_step_model(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     _add_step(m, setup, bounds, cost, [m.theta[b] for b in range(NB)],
               [m.theta_dot[b] for b in range(NB)], [m.theta_ddot[b] for b in range(NB)],
               base=base, hand=hand if moving_base else None,
-              reserve_weight=reserve_weight(setup, cost) if reserves else 0.0)
+              reserve_weight=(reserve_weight(setup, cost, reserve_torque_N_m) if reserves
+                              else 0.0))
     _newmark(m, prev, dt)
     objective = m.power
     if reserves:

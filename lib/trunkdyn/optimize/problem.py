@@ -28,7 +28,7 @@ import numpy as np
 from ..config import DEFAULTS, RELAXED_BOUNDS
 from ..errors import InputError
 from .formulation import (APPENDIX_B_BOUNDS, COST, STATE, STEP_S, Bounds, CostParameters,
-                          Setup, build_step_model)
+                          Setup, build_step_model, reserve_weight)
 from .step_nlp import CasadiNLP
 
 __all__ = ["StepProblem", "step_problem", "problem_key_sources"]
@@ -51,6 +51,9 @@ class StepProblem:
     build_s: float = 0.0
     jerk_weight: float = 0.0
     cached: bool = False
+    #: W/(N·m)², the reserve torques' cost coefficient (0: no reserves;
+    #: :func:`~.formulation.reserve_weight`)
+    reserve_weight: float = 0.0
 
 
 def problem_key_sources() -> list[Path]:
@@ -90,7 +93,8 @@ def _positions(nlp: CasadiNLP, model, jerk_weight: float) -> dict:
 
 
 def _inputs_key(setup: Setup, bounds: Bounds, cost: CostParameters, dt: float,
-                jerk_weight: float, moving_base: bool = False, reserves: bool = False) -> str:
+                jerk_weight: float, moving_base: bool = False, reserves: bool = False,
+                reserve_torque_N_m: float = 1.0) -> str:
     """SHA-256 of everything the translated problem is a function of, besides the code."""
     h = hashlib.sha256(pickle.dumps(setup, protocol=4))
     h.update(pickle.dumps((bounds.model_dump(), cost.model_dump(), float(dt),
@@ -98,7 +102,7 @@ def _inputs_key(setup: Setup, bounds: Bounds, cost: CostParameters, dt: float,
     if moving_base:
         h.update(b"moving base")
     if reserves:
-        h.update(b"reserves")
+        h.update(f"reserves {float(reserve_torque_N_m)!r}".encode())
     return h.hexdigest()
 
 
@@ -109,7 +113,10 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
                  jerk_weight: float = DEFAULTS.muscle_forces.jerk_weight,
                  max_iter: int = DEFAULTS.muscle_forces.max_iter,
                  options: dict | None = None, cache: bool = True,
-                 moving_base: bool = False, reserves: bool = False) -> StepProblem:
+                 moving_base: bool = False,
+                 reserves: bool = DEFAULTS.muscle_forces.reserves,
+                 reserve_torque_N_m: float = DEFAULTS.muscle_forces.reserve_torque_N_m
+                 ) -> StepProblem:
     """Build the Pyomo per-step model and translate it to CasADi/Ipopt once, or take the
     translation from the machine's cache (module docstring; ``cache=False`` always builds).
 
@@ -120,7 +127,8 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     :data:`trunkdyn.config.RELAXED_BOUNDS` in place of ``bounds``; ``options`` are further
     CasADi/Ipopt options. ``moving_base``: the pelvis moves as each step's parameters
     ``base`` say (:func:`~.formulation.build_step_model`); ``reserves``: a reserve torque at
-    each disc, heavily weighted (:func:`~.formulation.reserve_weight`).
+    each disc, heavily weighted (:func:`~.formulation.reserve_weight`, optimal torque
+    ``reserve_torque_N_m``; both fields of the section too).
     """
     from importlib.metadata import version
 
@@ -137,7 +145,7 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     def build():
         model = build_step_model(setup, bounds=bounds, cost=cost, dt=dt,
                                  jerk_weight=jerk_weight, moving_base=moving_base,
-                                 reserves=reserves)
+                                 reserves=reserves, reserve_torque_N_m=reserve_torque_N_m)
         nlp = CasadiNLP(model, options=nlp_options)
         built.update(model=model, nlp=nlp, pos=_positions(nlp, model, jerk_weight))
         return {"nlp": nlp.parts(), "pos": built["pos"]}
@@ -145,7 +153,7 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
     if cache:
         versions = {lib: version(lib) for lib in ("casadi", "pyomo", "sympy")}
         versions["inputs"] = _inputs_key(setup, bounds, cost, dt, jerk_weight, moving_base,
-                                         reserves)
+                                         reserves, reserve_torque_N_m)
         parts = cached_pickle("step_problem", build, problem_key_sources(), versions)
     else:
         parts = build()
@@ -156,4 +164,6 @@ def step_problem(setup: Setup, *, bounds: Bounds = APPENDIX_B_BOUNDS,
         nlp = CasadiNLP.from_parts(parts["nlp"], options=nlp_options)
     return StepProblem(setup=setup, model=model, nlp=nlp, bounds=bounds, cost=cost, dt=dt,
                        pos=pos, build_s=time.perf_counter() - t0, jerk_weight=float(jerk_weight),
-                       cached=not built)
+                       cached=not built,
+                       reserve_weight=(reserve_weight(setup, cost, reserve_torque_N_m)
+                                       if reserves else 0.0))

@@ -5,13 +5,16 @@
   contract (``trunkdyn muscle-forces --json``).
 - :func:`l5s1_balance`: the moment balance about L5-S1 at peak flexion (or any step):
   each source's moment, the disc's couple included, and its share of the demand.
+- :func:`reserve_shares`: the net L5-S1 moment and the reserves' share of it and of the
+  muscles' moment at every disc.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["summary", "l5s1_balance", "translation_smoothness", "bounds_in_force",
+__all__ = ["summary", "l5s1_balance", "reserve_shares", "translation_smoothness",
+           "bounds_in_force",
            "extensor_recruitment", "flexion_relaxation", "EXTENSORS", "TIMING_KEYS"]
 
 #: Keys of the summary that depend on the machine, not on the inputs: printed by the
@@ -143,19 +146,41 @@ def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
         out["load_from_s"] = None if t_load is None else float(t_load)
         if all(v in ds for v in ("tension_N", "activation", "moment_arm_m")):
             out["flexion_relaxation"] = flexion_relaxation(ds)
-        tissues = np.array([l5s1_balance(ds, t)["demand_N_m"] for t in range(ds.sizes["time"])])
-        reserve = (ds["reserve_torque_N_m"].sel(disc="L5-S1").values
-                   if "reserve_torque_N_m" in ds else np.zeros_like(tissues))
-        net = tissues + reserve               # what muscles, discs, tissues, reserves supply
-        out["peak_l5s1_moment_Nm"] = float(net.max())
-        out["peak_l5s1_moment_time_s"] = float(ds["time"].values[int(np.argmax(net))])
-        if "reserve_torque_N_m" in ds:
-            out["reserve_share_peak"] = float(np.abs(reserve).max() / np.abs(net).max())
-            out["reserve_peak_Nm"] = {str(d): float(np.abs(ds["reserve_torque_N_m"].sel(
-                disc=d).values).max()) for d in ds["disc"].values}
+    if all(v in ds for v in ("tension_N", "activation", "moment_arm_m")):
+        out.update(reserve_shares(ds))
     out.update({k: float(v) for k, v in (timings or {}).items()})
     if peak_python_bytes is not None:
         out["peak_python_MiB"] = peak_python_bytes / 2 ** 20
+    return out
+
+
+def reserve_shares(ds) -> dict:
+    """The net moment about L5–S1 and what the reserves supply of it and at every disc.
+
+    ``peak_l5s1_moment_Nm`` (and its time) is the largest net extension moment about
+    L5–S1 that muscles, discs, passive tissues and the reserve together supply
+    (:func:`l5s1_balance`'s demand plus the reserve torque). With reserves
+    (``reserve_torque_N_m``): ``reserve_share_peak``, the largest reserve torque at L5–S1
+    over the largest net moment there; ``reserve_peak_Nm``, each disc's largest reserve
+    torque; ``reserve_share_by_disc``, that torque over the largest moment the muscles and
+    the reserve supply together at the disc (Σ tension × moment arm + reserve), the share of
+    the muscles' work the reserves stand in for where the L5–S1 balance does not reach.
+    """
+    tissues = np.array([l5s1_balance(ds, t)["demand_N_m"] for t in range(ds.sizes["time"])])
+    has = "reserve_torque_N_m" in ds
+    reserve = (ds["reserve_torque_N_m"].sel(disc="L5-S1").values if has
+               else np.zeros_like(tissues))
+    net = tissues + reserve                   # what muscles, discs, tissues, reserves supply
+    out = {"peak_l5s1_moment_Nm": float(net.max()),
+           "peak_l5s1_moment_time_s": float(ds["time"].values[int(np.argmax(net))])}
+    if has:
+        tau = ds["reserve_torque_N_m"].values                      # (time, disc)
+        muscles = np.einsum("tm,tmd->td", ds["tension_N"].values, ds["moment_arm_m"].values)
+        discs = [str(d) for d in ds["disc"].values]
+        out["reserve_share_peak"] = float(np.abs(reserve).max() / np.abs(net).max())
+        out["reserve_peak_Nm"] = dict(zip(discs, np.abs(tau).max(0).tolist()))
+        out["reserve_share_by_disc"] = dict(zip(
+            discs, (np.abs(tau).max(0) / np.abs(muscles + tau).max(0)).tolist()))
     return out
 
 

@@ -34,7 +34,7 @@ from .ipopt import SolveResult
 from ..config import DEFAULTS
 from .problem import StepProblem, step_problem
 from .starts import base_arrays, hand_arrays, initial_guess, kinematics_arrays, predicted_start, step_params
-from .formulation import STATE, jerk_penalty, reserve_forces, reserve_weight
+from .formulation import STATE, jerk_penalty, reserve_forces
 
 __all__ = ["StepProblem", "step_problem", "CycleSolution", "solve_per_step",
            "solve_simultaneous", "evaluate_solution", "to_dataset", "SCHEMES",
@@ -463,7 +463,7 @@ def reserve_cost_of(problem: StepProblem, x: np.ndarray) -> float:
     if "reserve" not in problem.pos:
         return 0.0
     tau = np.asarray(x, float)[:, problem.pos["reserve"]]
-    return float(reserve_weight(problem.setup, problem.cost) * np.sum(tau ** 2))
+    return float(problem.reserve_weight * np.sum(tau ** 2))
 
 
 def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic: bool):
@@ -557,7 +557,7 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
                                     {"long_name": "reserve torque at the disc on the body above, "
                                                   "extension positive"})
         ds.attrs["reserve_cost_W"] = reserve_cost
-        ds.attrs["reserve_weight_W_per_N2_m2"] = reserve_weight(setup, problem.cost)
+        ds.attrs["reserve_weight_W_per_N2_m2"] = problem.reserve_weight
     return ds
 
 

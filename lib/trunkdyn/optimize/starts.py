@@ -124,8 +124,8 @@ def start_from_dataset(problem, ds, kin) -> np.ndarray:
     """A starting point per step, shape (n_steps, nx), from a solved cycle ``ds`` of the
     same subject and kinematics (the variables of
     :func:`~trunkdyn.optimize.schemes.to_dataset`): its activations and
-    translations, the body origins and their velocities from the chain (eq. 5.3) at those
-    postures, and the muscle wrenches of ``problem``'s own muscles in that state (so a
+    translations (and reserve torques, where both have them), the body origins and their
+    velocities from the chain (eq. 5.3) at those postures, and the muscle wrenches of ``problem``'s own muscles in that state (so a
     weaker model, :mod:`trunkdyn.model.fatigue`, starts from the fresh cycle's postures
     and activations, with its own, smaller forces)."""
     th, thd, _ = kinematics_arrays(kin)
@@ -140,6 +140,8 @@ def start_from_dataset(problem, ds, kin) -> np.ndarray:
     for t in range(th.shape[0]):
         x = out[t]
         x[p["alpha"]] = ds["activation"].values[t]
+        if "reserve" in p and "reserve_torque_N_m" in ds:   # stored extension positive
+            x[p["reserve"]] = -ds["reserve_torque_N_m"].values[t]
         for name, var in mm.items():
             x[p[name]] = 1e3 * ds[var].values[t]
         x[:] = _on_the_chain(problem, x, th[t], thd[t],

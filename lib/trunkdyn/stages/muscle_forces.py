@@ -76,7 +76,7 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     ``angles`` or a ``drive`` (a movement on a moving pelvis, :mod:`trunkdyn.io.drive`;
     ``load_kg`` held in its hands, from ``load_from_s`` if given; or a ``recording``, .c3d with its ``standing`` trial
     and ``markers`` map, or OpenSim's .mot, made into a drive by
-    :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre). ``reserves`` (default: for a drive) adds a heavily
+    :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre). ``reserves`` (default ``muscle_forces.reserves``) adds a heavily
     weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
     reserve_forces`), so that a measured movement the muscles cannot carry still solves
     and says how much they lack (``reserve_share_peak``). ``head_arms`` (default: for a
@@ -117,8 +117,7 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
                                     gravity=config.model.gravity_m_s2)
     setup = assembly.setup_for(subject, config.model, kin)
     t0 = time.perf_counter()
-    problem = assembly.problem_for(setup, kin, mf,
-                                   reserves=drive is not None if reserves is None else reserves)
+    problem = assembly.problem_for(setup, kin, mf, reserves=reserves)
     build_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     if mf.scheme == "per-step":

@@ -44,10 +44,11 @@ COLUMNS = ("subject", "steps", "solved_steps", "max_compression_N", "time_of_max
 
 
 def penalty_config(config: Config = DEFAULTS, n_steps: int | None = None) -> Config:
-    """``config`` with Appendix B's bounds, upright rest lengths for every subject and no
-    translational jerk term (Appendix B's objective)."""
-    changes = {"model": {"rest_posture": ["upright"] * 5},
-               "muscle_forces": {"bound_set": "appendix_b", "jerk_weight": 0.0}}
+    """``config`` with Appendix B's bounds, upright rest lengths for every subject, no
+    translational jerk term and no reserves (Appendix B's objective)."""
+    changes = {"model": {"rest_posture": "upright"},
+               "muscle_forces": {"bound_set": "appendix_b", "jerk_weight": 0.0,
+                                 "reserves": False}}
     if n_steps is not None:
         changes["muscle_forces"]["n_steps"] = int(n_steps)
     return config.updated(changes)
