@@ -5,6 +5,7 @@ CSV's round trip and bad inputs."""
 from __future__ import annotations
 
 import dataclasses
+import json
 import subprocess
 from pathlib import Path
 
@@ -187,11 +188,87 @@ def test_the_drive_file_round_trip(tmp_path):
     assert back.attrs["hands"] == d.attrs["hands"]
 
 
+def test_the_lift_drive_carries_head_and_arms_and_they_round_trip(tmp_path):
+    """The stoop lift has every marker of the top-down estimate: its drive carries the
+    centres of mass of head, upper arms, forearms and hands, where the top-down estimate
+    puts them (the same function; here compared after the drive's 6-Hz smoothing, so to
+    1 cm), in the file and back; without the arm markers there are none."""
+    from trunkdyn.io.drive import SEGMENTS
+    from trunkdyn.topdown import top_down
+
+    d = recording_drive(read_c3d(LIFT))
+    assert d.attrs["head_arms"].startswith("centres of mass from the markers")
+    assert "LFHD" in d.attrs["head_arms"]
+    td = top_down(read_c3d(LIFT), mass_kg=81.7)
+    forward = np.array(json.loads(d.attrs["sagittal_forward"]))
+    ljc0 = td.lumbar_joint_m[0]
+    head = td.centres_m["head"]
+    np.testing.assert_allclose(d["com_head_y"].values, (head - ljc0) @ forward, atol=0.01)
+    np.testing.assert_allclose(d["com_head_z"].values, head[:, 2], atol=0.01)
+    write_drive_file(d, tmp_path / "d.csv")
+    back = read_drive_file(tmp_path / "d.csv")
+    for cols in SEGMENTS.values():
+        for c in cols:
+            np.testing.assert_allclose(back[c].values, d[c].values, rtol=1e-14)
+    content = read_c3d(LIFT)
+    keep = [i for i, lab in enumerate(content.point_labels) if lab not in ("LELB", "RELB")]
+    armless = dataclasses.replace(content, points=content.points[:, keep],
+                                  point_labels=tuple(content.point_labels[i] for i in keep))
+    bare = recording_drive(armless)
+    assert "com_head_y" not in bare and bare.attrs["head_arms"].startswith("absent")
+
+
+def test_head_and_arms_press_on_the_thorax_with_their_weight_and_inertia():
+    """An analytic case: a pelvis at rest and upright, the head still and the hands, arms
+    and forearms swinging on circles. The thorax takes Σ m (g − a) (with the load's), and
+    the point given lies on that force's line of action: its moment about the origin is
+    the bodies' Σ r × m (g − a)."""
+    from trunkdyn.io.drive import SEGMENTS, drive_dataset
+    from trunkdyn.model.motion import resample_drive
+
+    t = np.arange(0, 2.0001, 0.01)
+    w = 2.0                                                          # rad/s
+    centre = {"head": (0.05, 0.75), "upper_arm": (0.15, 0.45), "forearm": (0.25, 0.3),
+              "hand": (0.3, 0.2)}
+    radius = {"head": 0.0, "upper_arm": 0.1, "forearm": 0.2, "hand": 0.3}
+    masses = {"head": 5.0, "upper_arm": 4.0, "forearm": 2.8, "hand": 1.0}
+    cols = {}
+    for seg, (cy, cz) in centre.items():
+        cols[f"{SEGMENTS[seg][0]}_m"] = cy + radius[seg] * np.cos(w * t)
+        cols[f"{SEGMENTS[seg][1]}_m"] = cz + radius[seg] * np.sin(w * t)
+    zero = np.zeros_like(t)
+    d = drive_dataset(t, pelvis_rad=zero, pelvis_y_m=zero, pelvis_z_m=zero + 1.0,
+                      trunk_rad=0.3 * np.sin(t), lumbar_rad=0.2 * np.sin(t),
+                      hand_y_m=0.3 + 0.3 * np.cos(w * t), hand_z_m=0.2 + 0.3 * np.sin(w * t),
+                      **cols)
+    kin = resample_drive(d, 20, load_kg=3.0, head_arms_kg=masses, gravity=9.81)
+    tk = kin["time"].values
+    force = np.zeros((tk.size, 2))
+    moment = np.zeros(tk.size)
+    for seg, m in [*masses.items(), ("load", 3.0)]:
+        (cy, cz), r = centre.get(seg, centre["hand"]), radius.get(seg, radius["hand"])
+        p = np.column_stack([cy + r * np.cos(w * tk), cz - 1.0 + r * np.sin(w * tk)])
+        a = -w ** 2 * r * np.column_stack([np.cos(w * tk), np.sin(w * tk)])
+        f = m * (np.array([0.0, -9.81]) - a)
+        force += f
+        moment += p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0]
+    load = kin["thorax_load"].values
+    # the splines' accelerations of the 100-Hz circles: within 2e-3 N at the last step
+    np.testing.assert_allclose(load[:, 2:], force, rtol=1e-4, atol=5e-3)
+    np.testing.assert_allclose(load[:, 0] * load[:, 3] - load[:, 1] * load[:, 2], moment,
+                               rtol=1e-4, atol=5e-3)
+    assert json.loads(kin.attrs["head_arms_kg"]) == masses
+    with pytest.raises(InputError, match="need their centres of mass in the drive"):
+        resample_drive(d.drop_vars(["com_head_y"]), 20, head_arms_kg=masses)
+
+
 @pytest.mark.parametrize("edit, message", [
     (lambda h, r: ("time_s,pelvis_deg,pelvis_y_m,trunk_deg,lumbar_deg", r),
      "missing column(s) pelvis_z"),
     (lambda h, r: (h.replace("pelvis_z_m", "pelvis_z_ft"), r), "has unknown unit 'ft'"),
     (lambda h, r: (h + ",hand_y_m", [x + ",0.1" for x in r]), "has one hand column"),
+    (lambda h, r: (h + ",com_head_y_m,com_head_z_m", [x + ",0.1,0.6" for x in r]),
+     "has 2 of the 8 centre-of-mass columns"),
     (lambda h, r: (h, r[:3] + ["0.15,150,0,1,10,10"] + r[4:]), "pelvis"),
     (lambda h, r: (h, r[:3] + ["0.15,x,0,1,10,10"] + r[4:]), "is not a number"),
     (lambda h, r: (h, r[:3] + ["0.15,1,0,1,10"] + r[4:]), "has 5 cells, the header has 6"),
@@ -307,24 +384,30 @@ def lift_cycles(tmp_path_factory):
 def test_a_load_in_the_hands_adds_its_moment_about_l5s1(lift_cycles):
     """At every step of the lift with the 15-kg box, the net L5/S1 moment that muscles, the
     disc and reserves supply equals, by the superstructure's angular momentum, the moment
-    of gravity and inertia of the bodies above the joint on the moving pelvis (Newton–Euler
-    in the lab, :func:`trunkdyn.model.newton_euler.level_demand`, independent of the
-    optimisation) plus the box's: its force at the hands times its lever about the L5/S1
-    centre of moments. The reserves and the load's node also close the Newton–Euler check."""
-    from trunkdyn.model.anthropometry import scaled_subject, with_head_arms
+    of gravity and inertia of the model's bodies above the joint on the moving pelvis
+    (Newton–Euler in the lab, :func:`trunkdyn.model.newton_euler.level_demand`, independent
+    of the optimisation) plus that of what the shoulders and neck pass on: head and arms,
+    moving as their markers say, and the box, one force at a point of its line of action
+    (``thorax_load``) times its lever about the L5/S1 centre of moments. The reserves and
+    that node also close the Newton–Euler check."""
+    from trunkdyn.model.anthropometry import scaled_subject
     from trunkdyn.model.newton_euler import level_demand
     from trunkdyn.optimize.results import l5s1_balance
 
-    (_, s0), (ds1, s1) = lift_cycles[0.0], lift_cycles[15.0]
+    (ds0, s0), (ds1, s1) = lift_cycles[0.0], lift_cycles[15.0]
     assert s1["load_kg"] == 15.0 and s1["max_eom_residual"] < 1e-6
-    subject = with_head_arms(scaled_subject(81.7, 1.73))
+    assert ds1.attrs["head_arms"] == "prescribed motion from the drive"
+    subject = scaled_subject(81.7, 1.73)                 # the thorax without head and arms
     n = ds1.sizes["time"]
     net = np.array([l5s1_balance(ds1, k)["demand_N_m"] for k in range(n)]) \
         + ds1["reserve_torque_N_m"].sel(disc="L5-S1").values
-    hand = ds1["hand_load"].values
+    hand = ds1["thorax_load"].values
     oy, oz = ds1["y_m"].sel(body="L5").values, ds1["z_m"].sel(body="L5").values
     flexion = (hand[:, 1] - oz) * hand[:, 2] - (hand[:, 0] - oy) * hand[:, 3]
     assert np.all(flexion > 20.0)                        # the box is in front: it flexes
+    # the box adds its own force to head and arms' (the same bodies in both cycles)
+    np.testing.assert_allclose(hand[:, 2:] - ds0["thorax_load"].values[:, 2:],
+                               ds1["hand_load"].values[:, 2:], atol=1e-9)
     q, qd, qdd = (np.zeros((n, 18)) for _ in range(3))
     q[:, 0::3], q[:, 1::3], q[:, 2::3] = (ds1[v].values for v in ("theta_rad", "y_m", "z_m"))
     qd[:, 1::3], qd[:, 2::3] = ds1["y_dot_m_s"].values, ds1["z_dot_m_s"].values
@@ -339,7 +422,7 @@ def test_a_load_in_the_hands_adds_its_moment_about_l5s1(lift_cycles):
 
 
 def test_reserves_take_what_the_muscles_cannot(lift_cycles):
-    """The lift's subject with head and arms: the extensors at full activation and the
+    """The lift's subject with head and arms (the dissertation's 46 N/cm² muscles): the extensors at full activation and the
     reserves carrying a large share (the L5-S1 disc's compression is capped by its axial
     spring under the translation bound: docs/decisions.md); more with the box. Where the
     muscles suffice, a walk, the reserves stay near zero (the recordings test)."""

@@ -195,8 +195,10 @@ def test_the_key_table_judges_each_figure(tiny_lift):
 
 def test_before_the_box_the_net_moment_is_newton_eulers_demand(tiny_lift):
     """Before the hands take the box, what muscles, passive tissues, disc and reserve supply
-    about L5/S1 equals the moment of gravity and inertia of the bodies above it on the
-    moving pelvis, by the Newton-Euler recursion (independent of the Lagrange equations)."""
+    about L5/S1 equals the moment of gravity and inertia of the model's bodies above it on
+    the moving pelvis, by the Newton-Euler recursion (independent of the Lagrange
+    equations), plus that of head and arms, which move as their markers say and press on
+    the thorax (``thorax_load``: their force at a point of its line of action)."""
     from trunkdyn.model import geometry as geo
     from trunkdyn.model.newton_euler import level_demand
     from trunkdyn.optimize.starts import kinematics_arrays
@@ -218,20 +220,28 @@ def test_before_the_box_the_net_moment_is_newton_eulers_demand(tiny_lift):
                                     float(ds["z_ddot_m_s2"].sel(body=body)[t]))
         demand = level_demand(setup.subject, q, qd, qdd, gravity=setup.gravity,
                               base=ds["pelvis_motion"].values[t])
-        assert series["net"].iloc[t] == pytest.approx(demand, rel=1e-6, abs=1e-6), t
+        py, pz, fy, fz = ds["thorax_load"].values[t]
+        oy, oz = float(ds["y_m"].sel(body="L5")[t]), float(ds["z_m"].sel(body="L5")[t])
+        head_arms = (pz - oz) * fy - (py - oy) * fz
+        assert head_arms > 5.0                          # in front of L5/S1 in the stoop
+        assert series["net"].iloc[t] == pytest.approx(demand + head_arms, rel=1e-6,
+                                                      abs=1e-6), t
 
 
 def _lift_setup(tiny_lift, with_kin=False):
     from trunkdyn.model.anthropometry import scaled_subject
-    from trunkdyn.optimize.assembly import cycle_kinematics, setup_for
+    from trunkdyn.optimize.assembly import cycle_kinematics, prescribed_head_arms, setup_for
     from trunkdyn.report import lift as rl
 
     lift = rl.read_lift(tiny_lift["dir"])
     ds, drive = lift["ds"], lift["drive"]
     subject = scaled_subject(81.7, 1.73)
+    moved = prescribed_head_arms(subject, drive)           # as the stage: from the markers
+    assert moved is not None and ds.attrs["head_arms"] == "prescribed motion from the drive"
     kin = cycle_kinematics(subject, ds.sizes["time"], drive=drive, load_kg=15.0,
-                           load_from_s=2.14)
-    model = tiny_lift["config"].for_recordings().resolved().model
+                           load_from_s=2.14, head_arms_kg=moved)
+    model = tiny_lift["config"].for_recordings().updated(
+        {"model": {"head_arms": False, "anatomical": {"head_arms": False}}}).resolved().model
     out = (setup_for(subject, model, kin), ds, drive)
     return out + (kin,) if with_kin else out
 
@@ -288,3 +298,25 @@ def test_notebook_08_on_the_tiny_lift(tiny_lift, tmp_path):
             if "_anim_img" in o.get("data", {}).get("text/html", "")]
     assert len(html) == 1 and "Figure 8.E (compendium; not in the dissertation)" in md
     assert "short of the 84–89 %" in md and "SYNTHETIC" not in md
+
+
+def test_head_and_arms_are_moved_joined_or_left_out_as_asked():
+    """On a drive with their centres of mass head and arms move as bodies of prescribed
+    motion; ``head_arms=False`` leaves them out, under the recordings' anatomical profile
+    too (whose own field would otherwise put them back on the thorax)."""
+    from trunkdyn.drive import recording_drive
+    from trunkdyn.io import read_c3d
+    from trunkdyn.model.anthropometry import scaled_subject
+    from trunkdyn.stages.muscle_forces import muscle_forces
+
+    drive = recording_drive(read_c3d(LIFT))
+    config = DEFAULTS.for_recordings().updated({"muscle_forces": {"n_steps": 4}})
+    subject = scaled_subject(81.7, 1.73)
+    moved, _ = muscle_forces(subject, config, drive=drive)
+    bare, _ = muscle_forces(subject, config, drive=drive, head_arms=False)
+    assert moved.attrs["head_arms"] == "prescribed motion from the drive"
+    assert bare.attrs["head_arms"] == "none" and "thorax_load" not in bare
+    assert float(abs(moved["eom_residual"]).max()) < 1e-6
+    # (that they are not joined to the thorax as well: the Newton-Euler test above)
+    w = moved["thorax_load"].sel(hand_dof=["F_y", "F_z"]).values
+    assert np.all(np.hypot(w[:, 0], w[:, 1]) > 0.9 * 0.161 * 81.7 * 9.81)   # their weight

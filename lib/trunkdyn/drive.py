@@ -31,6 +31,14 @@ same frames. Then, in the lab (z up, as Vicon's; checked):
 - **Hands**: the midpoint of the finger markers (LFIN, RFIN) or, without them, of the four
   wrist markers (LWRA, LWRB, RWRA, RWRB), in the pelvis position's coordinates; absent when
   the file has neither.
+- **Head and arms**: where the file has the markers of the top-down estimate
+  (:data:`trunkdyn.topdown.MARKERS`: C7, CLAV, the shoulders, elbows, wrists and fingers;
+  the head markers give the head's axis where present), the centres of mass of the head,
+  upper arms, forearms and hands (:func:`trunkdyn.topdown.segment_centres`, Dumas &
+  Wojtusch 2018; the two sides' midpoint), in the same coordinates, so that the model can
+  move them as bodies of prescribed motion (:func:`trunkdyn.model.motion.resample_drive`);
+  absent otherwise (the model then joins them to the thorax in a documented posture,
+  ``model.head_arms``).
 - **Reference posture**: the mean of a standing trial of the same subject (``standing``),
   else the recording's first frame (said in the attributes).
 
@@ -67,10 +75,11 @@ from .segments.gaps import fill_gaps
 from .segments.labels import label_key
 from .segments.recording import c3d_recording
 from .segments.rigidity import UNIT_MM, drop_outliers
-from .topdown import lumbar_joint_centre
+from .topdown import HEAD_MARKERS, MARKERS as SEGMENT_MARKERS, lumbar_joint_centre, \
+    segment_centres
 
-__all__ = ["LUMBAR_RULE", "GAIT_BACK_OFFSET_M", "CUTOFF_HZ", "recording_drive", "mot_drive",
-           "drive_of"]
+__all__ = ["LUMBAR_RULE", "GAIT_BACK_OFFSET_M", "CUTOFF_HZ", "SEGMENT_COLUMNS",
+           "recording_drive", "mot_drive", "drive_of"]
 
 #: How the lumbar angle is taken from skin markers (module docstring).
 LUMBAR_RULE = ("lumbar angle = thorax flexion relative to the pelvis (no marker between "
@@ -171,6 +180,26 @@ def _hand_roles(content) -> tuple[dict, str] | tuple[None, str]:
     return None, "absent (no finger or wrist markers)"
 
 
+def _segment_roles(content) -> dict | None:
+    """The markers of the head and arms' centres (:func:`trunkdyn.topdown.segment_centres`)
+    as role → label, or None when the file lacks one of them."""
+    keys = {}
+    for lab in content.point_labels:
+        keys.setdefault(label_key(lab), lab)
+    need = [m for m in SEGMENT_MARKERS if m not in ("LASI", "RASI", "LPSI", "RPSI")]
+    if not all(label_key(m) in keys for m in need):
+        return None
+    if all(label_key(m) in keys for m in HEAD_MARKERS):
+        need += list(HEAD_MARKERS)
+    return {m: keys[label_key(m)] for m in need}
+
+
+#: The bodies of prescribed motion a drive may carry: the drive's column stem and the
+#: top-down estimate's segment (both sides' midpoint for the arms).
+SEGMENT_COLUMNS = {"head": "com_head", "upper_arm": "com_upper_arm",
+                   "forearm": "com_forearm", "hand": "com_hand"}
+
+
 def recording_drive(content, *, standing=None, markers: dict | None = None,
                     fs: float | None = None,
                     max_gap_s: float = DEFAULTS.preprocess.max_gap_s,
@@ -240,6 +269,20 @@ def recording_drive(content, *, standing=None, markers: dict | None = None,
         h = _positions(content, rec, hands, rigid_tolerance_mm, max_gap_s)
         mid = np.mean([h[m] for m in hands], axis=0)
         hy, hz = (_smooth(v, rate, cutoff_hz) for v in sagittal(mid))
+    centres = {}
+    roles = _segment_roles(content) if "LPSI" in pel else None
+    if roles is not None:
+        marks = _positions(content, rec, roles, rigid_tolerance_mm, max_gap_s)
+        com = segment_centres({**marks, **pel}, ljc, sex)
+        for seg, stem in SEGMENT_COLUMNS.items():
+            point = com[seg] if seg in com else 0.5 * (com[f"{seg}_L"] + com[f"{seg}_R"])
+            cy, cz = (_smooth(v, rate, cutoff_hz) for v in sagittal(point))
+            centres[f"{stem}_y_m"], centres[f"{stem}_z_m"] = cy, cz
+    head_arms_what = ("centres of mass from the markers (Dumas & Wojtusch 2018, "
+                      + ("the head's axis from LFHD, RFHD, LBHD, RBHD)" if "LFHD" in (roles or {})
+                         else "the head on the torso's axis)")
+                      if roles is not None else
+                      "absent (not every marker of trunkdyn.topdown.MARKERS)")
     keep = ("format", "c3d_content", "thorax_definition", "pelvis_definition", "labels_used",
             "frames_trimmed_start", "frames_trimmed_end", "gaps_filled", "gap_frames",
             "rigid_tolerance_mm", "rigid_outlier_frames", "sampling_rate_hz")
@@ -248,12 +291,13 @@ def recording_drive(content, *, standing=None, markers: dict | None = None,
               "sagittal_forward": json.dumps([round(float(c), 6) for c in forward]),
               "lumbar_joint_centre": f"Dumas & Wojtusch (2018), {sex}, from the ASIS and "
                                      + ("the PSIS" if back != ["SACR"] else "SACR"),
-              "hands": hand_what, "cutoff_hz": "none" if cutoff_hz is None else float(cutoff_hz)}
+              "hands": hand_what, "head_arms": head_arms_what,
+              "cutoff_hz": "none" if cutoff_hz is None else float(cutoff_hz)}
     flexion = _smooth(flexion, rate, cutoff_hz)        # trunk and lumbar angle (LUMBAR_RULE)
     return drive_dataset(rec["time"].values, pelvis_rad=_smooth(pelvis_angle, rate, cutoff_hz),
                          pelvis_y_m=_smooth(y, rate, cutoff_hz),
                          pelvis_z_m=_smooth(z, rate, cutoff_hz), trunk_rad=flexion,
-                         lumbar_rad=flexion, hand_y_m=hy, hand_z_m=hz,
+                         lumbar_rad=flexion, hand_y_m=hy, hand_z_m=hz, **centres,
                          source=str(content.source), synthetic=int(content.synthetic), **attrs)
 
 

@@ -18,8 +18,9 @@ al. 2002) scaled by pelvis width. The load is a point mass at the midpoint of th
 markers, held for the whole recording (there is no grasp or release: for a lift from the
 floor, the moments before the pick-up include a load not yet held). ASSUMPTION: the elbow
 joint centre is the lateral elbow marker (Plug-in Gait has no medial one), the hand's
-distal end the finger marker, the head's frame the torso's; the segments' rotational inertia
-is left out (for the torso at most about 6 N·m at 10 rad/s², with a radius of gyration of
+distal end the finger marker, the head's axis from the cervical joint centre to the centroid
+of the four head markers (LFHD, RFHD, LBHD, RBHD; the torso's axis without them); the
+segments' rotational inertia is left out (for the torso at most about 6 N·m at 10 rad/s², with a radius of gyration of
 30 % of its length).
 
 Marker positions are smoothed (zero-lag Butterworth, ``cutoff_hz``, default 6 Hz: Winter
@@ -38,7 +39,8 @@ from .kinematics import lowpass
 from .segments.labels import label_key
 from .segments.rigidity import UNIT_MM
 
-__all__ = ["SEGMENTS", "JOINTS", "TopDown", "top_down", "lumbar_joint_centre"]
+__all__ = ["SEGMENTS", "JOINTS", "MARKERS", "HEAD_MARKERS", "TopDown", "top_down",
+           "lumbar_joint_centre", "segment_centres"]
 
 #: Dumas & Wojtusch (2018): mass fraction; centre of mass (forwards, upwards, rightwards)
 #: as a fraction of the segment's length from its proximal joint centre; reference length,
@@ -68,6 +70,8 @@ JOINTS = {
 #: The markers needed (Plug-in Gait names); each side's arm needs its four.
 MARKERS = ("C7", "CLAV", "LASI", "RASI", "LPSI", "RPSI", "LSHO", "RSHO", "LELB", "RELB",
            "LWRA", "LWRB", "RWRA", "RWRB", "LFIN", "RFIN")
+#: The head markers (Plug-in Gait), which give the head's axis where a file has them.
+HEAD_MARKERS = ("LFHD", "RFHD", "LBHD", "RBHD")
 _G = np.array([0.0, 0.0, -9.80665])     # m/s², the lab's z up (C3D of Vicon)
 
 
@@ -100,6 +104,8 @@ def _median_distance(a, b) -> float:
 def _markers(content) -> dict:
     keys = {label_key(lab): i for i, lab in enumerate(content.point_labels)}
     missing = [m for m in MARKERS if label_key(m) not in keys]
+    wanted = MARKERS + (HEAD_MARKERS if all(label_key(m) in keys for m in HEAD_MARKERS)
+                        else ())
     if missing:
         raise InputError(f"the top-down estimate needs the Plug-in Gait markers "
                          f"{', '.join(missing)}, which the file does not have",
@@ -109,7 +115,7 @@ def _markers(content) -> dict:
         raise InputError(f"POINT:UNITS is {content.point_units!r}; expected mm, cm or m",
                          source=content.source)
     out = {}
-    for m in MARKERS:
+    for m in wanted:
         xyz = content.points[:, keys[label_key(m)]] * (1e-3 * unit_mm)
         if not np.isfinite(xyz).all():
             bad = np.flatnonzero(~np.isfinite(xyz).all(axis=1)) + content.first_frame + 1
@@ -138,8 +144,11 @@ def _lumbar_joint(p, sex):
     return lumbar_joint_centre(p["LASI"], p["RASI"], 0.5 * (p["LPSI"] + p["RPSI"]), sex=sex)
 
 
-def _com_positions(p, ljc, sex) -> dict:
-    """Centre of mass of every segment above L5/S1 (lab frame, m)."""
+def segment_centres(p, ljc, sex: str = "male") -> dict:
+    """Centre of mass of every segment above L5/S1 (module docstring), from the markers
+    ``p`` (name → (n, 3), :data:`MARKERS`, and :data:`HEAD_MARKERS` where present) and the
+    lumbar joint centre ``ljc``, in their frame and unit; the arms' per side (``hand_L``),
+    and ``cervical``, the cervical joint centre."""
     seg, jt = SEGMENTS[sex], JOINTS[sex]
     width = _median_distance(p["C7"], p["CLAV"])
     xc = _unit(p["CLAV"] - p["C7"])
@@ -159,10 +168,14 @@ def _com_positions(p, ljc, sex) -> dict:
         ax, ay, az = axes
         return origin + ell * (frac[0] * ax + frac[1] * ay + frac[2] * az)
 
+    head_axes = (x, y, zc)
+    if all(m in p for m in HEAD_MARKERS):
+        yh = _unit(np.mean([p[m] for m in HEAD_MARKERS], axis=0) - cjc)
+        head_axes = (np.cross(yh, zc), yh, zc)
     com = {"cervical": cjc,
            "torso": along(cjc, seg["torso"][1], length, (x, y, zc)),
            "head": along(cjc, seg["head"][1], length * seg["head"][2] / seg["torso"][2],
-                         (x, y, zc))}
+                         head_axes)}
     for side in "LR":
         sjc = off(jt["shoulder"], p[f"{side}SHO"])
         ejc = p[f"{side}ELB"]
@@ -223,7 +236,7 @@ def top_down(content, *, mass_kg: float, load_kg: float = 0.0,
     p = _markers(content)
     ljc, axis = _lumbar_joint(p, sex)
     ljc_f = lowpass(ljc, fs, cutoff_hz=cutoff_hz)
-    centres = _com_positions(p, ljc, sex)
+    centres = segment_centres(p, ljc, sex)
     com = {k: v for k, v in centres.items() if k != "cervical"}
     masses = {name: SEGMENTS[sex][_segment(name)][0] * mass_kg for name in com}
     # M is the moment of the lower body on the upper body. The pelvis's medio-lateral axis

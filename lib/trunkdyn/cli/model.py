@@ -126,8 +126,9 @@ def _args_muscle_forces(p):
                    help="with --load-kg: the time (s, the recording's clock) the hands take "
                         "the load; before it they hold nothing (default: the whole movement)")
     p.add_argument("--head-arms", action=argparse.BooleanOptionalAction, default=None,
-                   help="head and arms joined to the thorax (default: with --drive or "
-                        "--recording; otherwise params model.head_arms)")
+                   help="head and arms: moving as their markers say where the drive has "
+                        "their centres of mass, else joined to the thorax (default: with "
+                        "--drive or --recording; otherwise params model.head_arms)")
     p.add_argument("--reserves", action=argparse.BooleanOptionalAction, default=None,
                    help="a heavily weighted reserve torque at each disc (default: params "
                         "muscle_forces.reserves, on), reported as reserve_share_peak")

@@ -20,6 +20,9 @@ trunk          deg, rad  thorax flexion relative to the pelvis, from the referen
 lumbar         deg, rad  lumbar flexion (L1 relative to the pelvis), from the reference posture
 hand_y         m, mm     midpoint of the hands, forwards, same origin as ``pelvis_y`` (optional)
 hand_z         m, mm     midpoint of the hands, upwards (optional; both hand columns or neither)
+com_<seg>_y    m, mm     centre of mass of a body of prescribed motion, forwards (optional)
+com_<seg>_z    m, mm     the same, upwards; <seg> head, upper_arm, forearm, hand (the arms' the
+                         midpoint of both sides): all eight columns or none
 =============  ========  =======================================================================
 """
 
@@ -37,14 +40,20 @@ from .angles import (LUMBAR_RANGE_DEG, MIN_SAMPLES, TRUNK_RANGE_DEG, _check_rang
                      _check_time, comment_table, number_cell)
 from .atomic import atomic_path
 
-__all__ = ["COLUMNS", "REQUIRED", "PELVIS_RANGE_DEG", "drive_dataset", "read_drive_file",
-           "write_drive_file"]
+__all__ = ["COLUMNS", "REQUIRED", "SEGMENTS", "PELVIS_RANGE_DEG", "drive_dataset",
+           "read_drive_file", "write_drive_file"]
 
 #: Every column, its quantity kind and its variable in the Dataset.
 COLUMNS = {"time": ("time", "time"), "pelvis": ("angle", "pelvis_angle"),
            "pelvis_y": ("length", "pelvis_y"), "pelvis_z": ("length", "pelvis_z"),
            "trunk": ("angle", "trunk_angle"), "lumbar": ("angle", "lumbar_angle"),
            "hand_y": ("length", "hand_y"), "hand_z": ("length", "hand_z")}
+#: The optional centres of mass of head and arms (bodies of prescribed motion): segment →
+#: the two columns (forwards, upwards).
+SEGMENTS = {seg: (f"com_{seg}_y", f"com_{seg}_z")
+            for seg in ("head", "upper_arm", "forearm", "hand")}
+for _seg, _cols in SEGMENTS.items():
+    COLUMNS |= {c: ("length", c) for c in _cols}
 #: The columns a drive must have.
 REQUIRED = ("time", "pelvis", "pelvis_y", "pelvis_z", "trunk", "lumbar")
 #: Accepted forward tilt of the pelvis from standing, degrees. A project choice, like
@@ -55,8 +64,10 @@ PELVIS_RANGE_DEG: tuple[float, float] = (-45.0, 110.0)
 
 _UNITS = {"time": {"s": 1.0, "ms": 1e-3}, "angle": {"deg": math.pi / 180.0, "rad": 1.0},
           "length": {"m": 1.0, "mm": 1e-3}}
-_COLUMN = re.compile(r"^(time|pelvis_y|pelvis_z|pelvis|trunk|lumbar|hand_y|hand_z)_([a-z]+)$")
-HEADER = "time_s,pelvis_deg,pelvis_y_m,pelvis_z_m,trunk_deg,lumbar_deg[,hand_y_m,hand_z_m]"
+_COLUMN = re.compile(r"^(time|pelvis_y|pelvis_z|pelvis|trunk|lumbar|hand_y|hand_z"
+                     r"|com_(?:head|upper_arm|forearm|hand)_[yz])_([a-z]+)$")
+HEADER = ("time_s,pelvis_deg,pelvis_y_m,pelvis_z_m,trunk_deg,lumbar_deg[,hand_y_m,hand_z_m]"
+          "[,com_head_y_m,com_head_z_m,…,com_hand_z_m]")
 
 
 def drive_dataset(time_s, *, pelvis_rad, pelvis_y_m, pelvis_z_m, trunk_rad, lumbar_rad,
@@ -65,8 +76,15 @@ def drive_dataset(time_s, *, pelvis_rad, pelvis_y_m, pelvis_z_m, trunk_rad, lumb
     """The Dataset of a drive (dimension ``time``; no validation).
 
     Variables ``pelvis_angle``, ``trunk_angle``, ``lumbar_angle`` (rad), ``pelvis_y``,
-    ``pelvis_z`` and, when given, ``hand_y``, ``hand_z`` (m); attrs ``source``,
-    ``synthetic`` and ``attrs``."""
+    ``pelvis_z`` and, when given, ``hand_y``, ``hand_z`` (m) and the centres of mass of
+    :data:`SEGMENTS` (keyword ``com_head_y_m`` … ``com_hand_z_m``, variables without the
+    unit: all eight or none); attrs ``source``, ``synthetic`` and the other ``attrs``."""
+    centres = {c: attrs.pop(f"{c}_m") for cols in SEGMENTS.values() for c in cols
+               if f"{c}_m" in attrs}
+    if centres and len(centres) != 2 * len(SEGMENTS):
+        raise InputError(f"a drive has the centres of mass of every body of prescribed motion "
+                         f"({', '.join(SEGMENTS)}: eight columns) or none, got "
+                         f"{', '.join(sorted(centres))}", source=source)
     t = np.asarray(time_s, float)
     data = {"pelvis_angle": (pelvis_rad, "rad", "forward tilt of the pelvis from the "
                                                 "reference posture"),
@@ -79,6 +97,12 @@ def drive_dataset(time_s, *, pelvis_rad, pelvis_y_m, pelvis_z_m, trunk_rad, lumb
     if hand_y_m is not None:
         data |= {"hand_y": (hand_y_m, "m", "midpoint of the hands, forwards"),
                  "hand_z": (hand_z_m, "m", "midpoint of the hands, upwards")}
+    for seg, (cy, cz) in SEGMENTS.items():
+        if cy in centres:
+            data |= {cy: (centres[cy], "m", f"centre of mass of the {seg.replace('_', ' ')}, "
+                                            "forwards"),
+                     cz: (centres[cz], "m", f"centre of mass of the {seg.replace('_', ' ')}, "
+                                            "upwards")}
     ds = xr.Dataset({k: ("time", np.asarray(v, float), {"units": u, "long_name": d})
                      for k, (v, u, d) in data.items()},
                     coords={"time": ("time", t, {"units": "s"})})
@@ -112,6 +136,11 @@ def _parse_header(cells, source, lineno):
     if ("hand_y" in found) != ("hand_z" in found):
         raise InputError("has one hand column; give hand_y and hand_z or neither",
                          source=source, where=where)
+    segs = [c for cols in SEGMENTS.values() for c in cols]
+    have = [c for c in segs if c in found]
+    if have and len(have) != len(segs):
+        raise InputError(f"has {len(have)} of the {len(segs)} centre-of-mass columns; give "
+                         f"all of {', '.join(segs)} or none", source=source, where=where)
     return found
 
 
@@ -161,6 +190,7 @@ def read_drive_file(path: str | os.PathLike) -> xr.Dataset:
                          pelvis_z_m=v["pelvis_z"], trunk_rad=v["trunk"],
                          lumbar_rad=v["lumbar"], hand_y_m=v.get("hand_y"),
                          hand_z_m=v.get("hand_z"), source=source,
+                         **{f"{c}_m": v[c] for cols in SEGMENTS.values() for c in cols if c in v},
                          synthetic=int(synthetic) if synthetic.isdigit() else 0, **attrs)
 
 
@@ -175,6 +205,8 @@ def write_drive_file(ds: xr.Dataset, path: str | os.PathLike) -> None:
             ("lumbar_deg", ds["lumbar_angle"].values, deg)]
     if "hand_y" in ds:
         cols += [("hand_y_m", ds["hand_y"].values, 1.0), ("hand_z_m", ds["hand_z"].values, 1.0)]
+    cols += [(f"{c}_m", ds[c].values, 1.0) for pair in SEGMENTS.values() for c in pair
+             if c in ds]
     lines = []
     if int(ds.attrs.get("synthetic", 0)) == 1:
         lines.append("# SYNTHETIC DATA - not a measurement")

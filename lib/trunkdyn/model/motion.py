@@ -50,6 +50,8 @@ Units are SI inside the library: radians, seconds.
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import xarray as xr
 from scipy.interpolate import CubicSpline
@@ -272,7 +274,8 @@ def resample_cycle(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
 def resample_drive(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps, *,
                    method: str = "spline", load_kg: float = 0.0,
                    load_from_s: float | None = None,
-                   gravity: float = DEFAULTS.model.gravity_m_s2) -> xr.Dataset:
+                   gravity: float = DEFAULTS.model.gravity_m_s2,
+                   head_arms_kg: dict | None = None) -> xr.Dataset:
     """The kinematics of a movement on a moving pelvis at the optimiser's steps.
 
     :func:`resample_cycle` of the drive's trunk and lumbar angles (an open record: a
@@ -300,7 +303,18 @@ def resample_drive(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
         Time (s, the drive's clock) from which the hands hold the load: at the steps before
         it its force is zero (a box still on the floor). None: the whole movement.
     gravity : float
-        m/s², for the load's weight.
+        m/s², for the load's and the bodies' weights.
+    head_arms_kg : dict, optional
+        Masses (kg) of the bodies of prescribed motion whose centres of mass the drive
+        carries (:data:`trunkdyn.io.drive.SEGMENTS`: head, upper arms, forearms, hands, both
+        sides together). Each presses on the thorax with m (g − a) at its centre of mass
+        (its lab acceleration from a spline, as the hands'; rotational inertia left out, as
+        in :mod:`trunkdyn.topdown`), the shoulders and neck passing it on as rigid links at
+        the instant. With them the variable ``thorax_load`` (``hand_dof``) holds the force
+        of these bodies and of the load together, at a point on its line of action (the
+        one nearest their weighted centre): a rigid thorax takes the same wrench from it
+        (:func:`trunkdyn.optimize.formulation.hand_wrench`). None: the drive's centres are
+        not used (the thorax carries head and arms itself, ``model.head_arms``, or not).
     """
     from .eom import BASE_NAMES
 
@@ -346,4 +360,50 @@ def resample_drive(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
         kin.attrs["load_kg"] = float(load_kg)
         if load_from_s is not None:
             kin.attrs["load_from_s"] = float(load_from_s)
+    if head_arms_kg is not None:
+        kin = _with_prescribed_bodies(kin, ds, t, pos, phi, head_arms_kg, gravity)
+    return kin
+
+
+def _with_prescribed_bodies(kin, ds, t, pos, phi, masses: dict, gravity: float):
+    """:func:`resample_drive`'s ``thorax_load``: the head and arms' forces m (g − a) at
+    their centres and the load's (``hand_load``), as one force at a point of its line of
+    action, pelvis frame."""
+    from ..io.drive import SEGMENTS
+
+    missing = [c for seg in masses for c in SEGMENTS[seg] if c not in ds]
+    if missing:
+        raise InputError(f"head and arms as bodies of prescribed motion need their centres "
+                         f"of mass in the drive ({', '.join(missing)} missing: its recording "
+                         f"lacks markers of trunkdyn.topdown.MARKERS)",
+                         source=ds.attrs.get("source") or None)
+    times = kin["time"].values
+    back = -phi(times)
+    points, forces, weights = [], [], []
+    for seg, m in masses.items():
+        cy, cz = SEGMENTS[seg]
+        path = CubicSpline(t, np.stack([ds[cy].values, ds[cz].values], -1), axis=0)
+        acc = path(times, 2)
+        points.append(np.column_stack(rotate(back, (path(times) - pos(times)).T)))
+        forces.append(np.column_stack(rotate(back, (m * np.column_stack(
+            [-acc[:, 0], -gravity - acc[:, 1]])).T)))
+        weights.append(float(m))
+    if "hand_load" in kin:
+        h = np.asarray(kin["hand_load"].values, float)
+        points.append(h[:, :2])
+        forces.append(h[:, 2:])
+        weights.append(float(kin.attrs["load_kg"]))
+    r = np.sum(forces, axis=0)                                       # (n, 2)
+    moment = np.sum([p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0] for p, f in zip(points, forces)],
+                    axis=0)
+    centre = np.sum([w * p for w, p in zip(weights, points)], axis=0) / sum(weights)
+    # the point of the line {p: p_y R_z − p_z R_y = M} nearest the weighted centre
+    k = (moment - (centre[:, 0] * r[:, 1] - centre[:, 1] * r[:, 0])) / np.sum(r * r, axis=1)
+    point = centre + k[:, None] * np.column_stack([r[:, 1], -r[:, 0]])
+    kin["thorax_load"] = (("time", "hand_dof"), np.hstack([point, r]),
+                          {"long_name": "head, arms and the load in the hands on the thorax: "
+                                        "a point of the line of action (m) and the force (N), "
+                                        "pelvis frame"})
+    kin = kin.assign_coords(hand_dof=["p_y", "p_z", "F_y", "F_z"])
+    kin.attrs["head_arms_kg"] = json.dumps({k: float(v) for k, v in masses.items()})
     return kin

@@ -29,12 +29,14 @@ __all__ = ["cycle_kinematics", "rest_posture", "setup_for", "strength_setup", "p
 
 def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, angles=None,
                      drive=None, load_kg: float = 0.0, load_from_s: float | None = None,
-                     gravity: float = DEFAULTS.model.gravity_m_s2):
+                     gravity: float = DEFAULTS.model.gravity_m_s2,
+                     head_arms_kg: dict | None = None):
     """The per-step kinematics of a subject (a Table 6.1 number or a
     :class:`~trunkdyn.model.anthropometry.Subject`): from an angle file, a drive (a drive
     file or its Dataset: the movement on a moving pelvis, :func:`trunkdyn.model.motion.
-    resample_drive`, with ``load_kg`` held in the hands from ``load_from_s``), or a Table 6.1 subject's
-    SYNTHETIC cycle."""
+    resample_drive`, with ``load_kg`` held in the hands from ``load_from_s``, and head and
+    arms of masses ``head_arms_kg`` moving as the drive says, :func:`prescribed_head_arms`),
+    or a Table 6.1 subject's SYNTHETIC cycle."""
     from ..errors import InputError
     from ..io.angles import read_angle_file
     from ..model import anthropometry as an
@@ -52,9 +54,13 @@ def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, ang
 
             drive = read_drive_file(drive)
         kin = motion.resample_drive(drive, n_steps=n_steps, load_kg=load_kg,
-                                    load_from_s=load_from_s, gravity=gravity)
+                                    load_from_s=load_from_s, gravity=gravity,
+                                    head_arms_kg=head_arms_kg)
         kin.attrs["synthetic"] = int(drive.attrs.get("synthetic", 0))
         return kin
+    if head_arms_kg is not None:
+        raise InputError("head and arms of prescribed motion need a drive with their "
+                         "centres of mass, not an angle file or the SYNTHETIC cycle")
     if load_kg:
         raise InputError("a load in the hands needs a movement with the hands' position (a "
                          "drive, --drive), not an angle file or the SYNTHETIC cycle")
@@ -67,6 +73,27 @@ def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, ang
     kin = motion.resample_cycle(ds, n_steps=n_steps)
     kin.attrs["synthetic"] = int(ds.attrs.get("synthetic", 0))
     return kin
+
+
+def prescribed_head_arms(subject, drive, sex: str = "male") -> dict | None:
+    """The masses (kg) of head, upper arms, forearms and hands (both sides together) that a
+    drive moves as bodies of prescribed motion, where it carries their centres of mass
+    (:data:`trunkdyn.io.drive.SEGMENTS`), else None: fractions of the subject's body mass
+    from the same table that places them (:data:`trunkdyn.topdown.SEGMENTS`, Dumas &
+    Wojtusch 2018)."""
+    from ..io.drive import SEGMENTS
+    from ..model import anthropometry as an
+    from ..topdown import SEGMENTS as TABLE
+
+    if drive is None or not all(c in drive for cols in SEGMENTS.values() for c in cols):
+        return None
+    if sex not in TABLE:
+        from ..errors import InputError
+
+        raise InputError(f"sex must be male or female, got {sex!r}")
+    s = subject if isinstance(subject, an.Subject) else an.subject(subject)
+    mass = float(s.total_mass_kg)
+    return {seg: (1 if seg == "head" else 2) * TABLE[sex][seg][0] * mass for seg in SEGMENTS}
 
 
 def rest_posture(subject, model: Model = DEFAULTS.model, *, moving: bool = False) -> str:

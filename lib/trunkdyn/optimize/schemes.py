@@ -547,6 +547,9 @@ def to_dataset(problem: StepProblem, solution: CycleSolution, kin, *, synthetic:
     if "base" in kin:                              # the pelvis's prescribed motion
         ds = ds.assign(pelvis_motion=kin["base"].reset_coords(drop=True))
         ds.attrs["moving_pelvis"] = 1
+    if "thorax_load" in kin:                       # head and arms of prescribed motion
+        ds = ds.assign(thorax_load=kin["thorax_load"].reset_coords(drop=True))
+        ds.attrs["head_arms_kg"] = kin.attrs["head_arms_kg"]
     if "hand_load" in kin:                         # a load in the hands
         ds = ds.assign(hand_load=kin["hand_load"].reset_coords(drop=True))
         ds.attrs["load_kg"] = float(kin.attrs.get("load_kg", 0.0))

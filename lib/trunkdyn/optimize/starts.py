@@ -60,9 +60,15 @@ def base_arrays(kin):
 
 
 def hand_arrays(kin):
-    """A load held in the hands at each step, shape (n_steps, 4): its point and force in
-    the pelvis frame (m, N; :func:`trunkdyn.model.motion.hand_load`); None without one."""
-    return np.asarray(kin["hand_load"].values, float) if "hand_load" in kin else None
+    """What presses on the thorax through the shoulders and neck at each step, shape
+    (n_steps, 4): a point and a force in the pelvis frame (m, N) — head, arms and the load
+    together where the kinematics move head and arms (``thorax_load``), else the load in
+    the hands (``hand_load``; :func:`trunkdyn.model.motion.resample_drive`); None without
+    either."""
+    for name in ("thorax_load", "hand_load"):
+        if name in kin:
+            return np.asarray(kin[name].values, float)
+    return None
 
 
 def kinematics_arrays(kin):

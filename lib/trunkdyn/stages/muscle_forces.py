@@ -9,6 +9,7 @@ solve from :mod:`trunkdyn.optimize.schemes`, the summary from
 from __future__ import annotations
 
 import json
+import os
 import time
 import tracemalloc
 
@@ -80,7 +81,9 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
     reserve_forces`), so that a measured movement the muscles cannot carry still solves
     and says how much they lack (``reserve_share_peak``). ``head_arms`` (default: for a
-    drive, else ``model.head_arms``) joins head and arms to the thorax
+    drive, else ``model.head_arms``) adds head and arms: as bodies of prescribed motion
+    where the drive carries their centres of mass (:func:`~trunkdyn.optimize.assembly.
+    prescribed_head_arms`; ``sex`` for their masses), else joined to the thorax
     (:func:`~trunkdyn.model.anthropometry.with_head_arms`): a measured body has them.
     Returns (Dataset,
     summary dict), the summary with the machine's timings (:data:`~trunkdyn.optimize.
@@ -105,16 +108,24 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
         drive = drive_of(recording, standing=standing, markers=markers,
                          max_gap_s=config.preprocess.max_gap_s,
                          rigid_tolerance_mm=config.preprocess.rigid_tolerance_mm, sex=sex)
+    if isinstance(drive, (str, os.PathLike)):
+        from ..io.drive import read_drive_file
+
+        drive = read_drive_file(drive)
     if head_arms is None:
         head_arms = True if drive is not None else config.model.head_arms
-    if head_arms != config.model.head_arms:
-        config = config.updated({"model": {"head_arms": bool(head_arms)}}).resolved()
+    # a drive with the centres of head and arms moves them; else the thorax carries them
+    moved = assembly.prescribed_head_arms(subject, drive, sex) if head_arms else None
+    joined = bool(head_arms and moved is None)
+    if joined != config.model.head_arms:           # the profile's field too (Model.resolved)
+        config = config.updated({"model": {"head_arms": joined,
+                                           "anatomical": {"head_arms": joined}}}).resolved()
         mf = config.muscle_forces
     if measure_memory:
         tracemalloc.start()
     kin = assembly.cycle_kinematics(subject, mf.n_steps, angles, drive, load_kg=load_kg,
                                     load_from_s=load_from_s,
-                                    gravity=config.model.gravity_m_s2)
+                                    gravity=config.model.gravity_m_s2, head_arms_kg=moved)
     setup = assembly.setup_for(subject, config.model, kin)
     t0 = time.perf_counter()
     problem = assembly.problem_for(setup, kin, mf, reserves=reserves)
@@ -128,6 +139,8 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
         sol = sc.solve_simultaneous(problem, kin)
     solve_s = time.perf_counter() - t0
     ds = sc.to_dataset(problem, sol, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
+    ds.attrs["head_arms"] = ("prescribed motion from the drive" if moved is not None else
+                             "joined to the thorax" if config.model.head_arms else "none")
     ds.attrs["rest_posture"] = assembly.rest_posture(subject, config.model,
                                                      moving=drive is not None)
     custom = anthropometry_of(setup.subject)
