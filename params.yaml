@@ -196,7 +196,8 @@ model:
   # add head-neck and both arms to the thorax (trunkdyn option beyond the dissertation):
   # masses 6.94 % and 2 x 4.94 % of body mass, head CoM 50.02 % of its length below the
   # vertex (de Leva 1996, males), arms as point masses at the shoulders
-  # (trunkdyn.model.anthropometry.with_head_arms)
+  # (trunkdyn.model.anthropometry.with_head_arms); a drive with their centres of mass moves
+  # them instead (trunkdyn.optimize.assembly.prescribed_head_arms)
   head_arms: false
   # posterior ligaments at every level (linear tension-only springs, Pintar et al. 1992
   # stiffnesses) and the muscles' passive force-length (Thelen 2003) as generalised forces
@@ -257,8 +258,9 @@ muscle_forces:
   reserves: true
   # N*m, the reserves' optimal torque: a reserve torque tau costs as the most expensive
   # fascicle at full activation (eq. 5.18) times (tau / reserve_torque_N_m)^2 (OpenSim's
-  # optimal force of a reserve actuator). 0.1, trunkdyn choice, measured: the feasible
-  # cycles' optima move by at most 5e-4 (1 N*m: 3.6 %): docs/decisions.md, 'One rest posture
+  # optimal force of a reserve actuator). 0.1, trunkdyn choice, measured: the metabolic
+  # power of the cycles that solve without reserves moves by at most 5e-4 (at 1 N*m by up to
+  # 3.6 %), subject 2's is within 0.12 % of its limit: docs/decisions.md, 'One rest posture
   # for every subject'
   reserve_torque_N_m: 0.1
   # W s^6/m^2, weight of the translational jerk in the objective: w (da/dt)^2 per body,

@@ -202,9 +202,12 @@ def test_the_lift_drive_carries_head_and_arms_and_they_round_trip(tmp_path):
     td = top_down(read_c3d(LIFT), mass_kg=81.7)
     forward = np.array(json.loads(d.attrs["sagittal_forward"]))
     ljc0 = td.lumbar_joint_m[0]
-    head = td.centres_m["head"]
-    np.testing.assert_allclose(d["com_head_y"].values, (head - ljc0) @ forward, atol=0.01)
-    np.testing.assert_allclose(d["com_head_z"].values, head[:, 2], atol=0.01)
+    for seg, (cy, cz) in SEGMENTS.items():
+        c = td.centres_m.get(seg)
+        if c is None:
+            c = 0.5 * (td.centres_m[f"{seg}_L"] + td.centres_m[f"{seg}_R"])
+        np.testing.assert_allclose(d[cy].values, (c - ljc0) @ forward, atol=0.01, err_msg=seg)
+        np.testing.assert_allclose(d[cz].values, c[:, 2], atol=0.01, err_msg=seg)
     write_drive_file(d, tmp_path / "d.csv")
     back = read_drive_file(tmp_path / "d.csv")
     for cols in SEGMENTS.values():
@@ -216,6 +219,29 @@ def test_the_lift_drive_carries_head_and_arms_and_they_round_trip(tmp_path):
                                   point_labels=tuple(content.point_labels[i] for i in keep))
     bare = recording_drive(armless)
     assert "com_head_y" not in bare and bare.attrs["head_arms"].startswith("absent")
+    # a head marker missing for a second: the head on the torso's axis, the drive made
+    points = content.points.copy()
+    points[50:100, content.point_labels.index("LFHD")] = np.nan
+    gappy = recording_drive(dataclasses.replace(content, points=points))
+    assert "the head on the torso's axis (marker LFHD" in gappy.attrs["head_arms"]
+    assert np.isfinite(gappy["com_head_y"].values).all()
+
+
+def test_bodies_at_the_hands_press_as_a_load_there_on_a_moving_pelvis():
+    """On the real lift's tilting, accelerating pelvis: four bodies of 1 kg, each moving
+    with the hands, press on the thorax exactly as a 4-kg load in the hands (the frames,
+    the accelerations and the point of application of both paths agree)."""
+    from trunkdyn.io.drive import SEGMENTS
+    from trunkdyn.model.motion import resample_drive
+
+    d = recording_drive(read_c3d(LIFT))
+    for cy, cz in SEGMENTS.values():
+        d[cy], d[cz] = d["hand_y"].copy(), d["hand_z"].copy()
+    bodies = resample_drive(d, 20, head_arms_kg=dict.fromkeys(SEGMENTS, 1.0))
+    load = resample_drive(d, 20, load_kg=4.0)
+    assert np.ptp(np.degrees(load["base"].sel(pelvis_dof="phi").values)) > 40
+    np.testing.assert_allclose(bodies["thorax_load"].values, load["hand_load"].values,
+                               rtol=1e-12, atol=1e-9)
 
 
 def test_head_and_arms_press_on_the_thorax_with_their_weight_and_inertia():

@@ -320,3 +320,45 @@ def test_head_and_arms_are_moved_joined_or_left_out_as_asked():
     # (that they are not joined to the thorax as well: the Newton-Euler test above)
     w = moved["thorax_load"].sel(hand_dof=["F_y", "F_z"]).values
     assert np.all(np.hypot(w[:, 0], w[:, 1]) > 0.9 * 0.161 * 81.7 * 9.81)   # their weight
+
+
+def test_an_open_record_rests_at_its_first_sample():
+    """The standing rule on an open angle record (not a closed cycle) unloads the disc
+    springs at the record's first sample, not at its last step: the setup's rest lengths
+    are statics' at that posture (model.statics.rest_lengths, eqs. 5.7-5.9)."""
+    from trunkdyn.model import geometry as geo
+    from trunkdyn.model.motion import vertebral_angles
+    from trunkdyn.model.statics import rest_lengths
+    from trunkdyn.optimize import assembly
+    from trunkdyn.synth.cycles import synthetic_cycle
+
+    ds = synthetic_cycle(1).isel(time=slice(0, 200))          # an open part of the cycle
+    ds.attrs["periodic"] = 0
+    from trunkdyn.model import motion
+
+    kin = motion.resample_cycle(ds, 12)
+    setup = assembly.setup_for(1, DEFAULTS.model, kin, cache=False)
+    s = setup.subject
+    first = vertebral_angles(ds["trunk_angle"].values[:1], ds["lumbar_angle"].values[:1])[0]
+    assert np.degrees(np.abs(first - kin["theta"].values[-1])).max() > 5   # they differ
+    q0 = geo.standing_q(s.disc_height)
+    q0[0::3] = first
+    np.testing.assert_allclose(setup.rest, rest_lengths(s, DEFAULTS.model.discs,
+                                                        DEFAULTS.model.gravity_m_s2,
+                                                        q_standing=q0), rtol=1e-12)
+
+
+def test_the_reserves_optimal_torque_reaches_the_problem():
+    """muscle_forces.reserve_torque_N_m sets the reserves' weight P_max / τ_opt² (eq. 5.18
+    at full activation of the heaviest fascicle), and reserves: false builds none."""
+    from trunkdyn.optimize import assembly
+
+    kin = assembly.cycle_kinematics(1, 3)
+    setup = assembly.setup_for(1, DEFAULTS.model, kin)
+    p_max = float(np.max(setup.mass_kg)) * (37.0 + 55.5)
+    mf = DEFAULTS.muscle_forces.updated({"reserve_torque_N_m": 0.5}, where="muscle_forces")
+    prob = assembly.problem_for(setup, kin, mf)
+    assert prob.reserve_weight == pytest.approx(p_max / 0.25, rel=1e-12)
+    assert "reserve" in prob.pos
+    none = assembly.problem_for(setup, kin, mf, reserves=False)
+    assert none.reserve_weight == 0.0 and "reserve" not in none.pos

@@ -69,7 +69,7 @@ import numpy as np
 
 from .config import DEFAULTS
 from .errors import InputError
-from .io.drive import drive_dataset
+from .io.drive import SEGMENTS, drive_dataset
 from .kinematics import lowpass, trunk_angles
 from .segments.gaps import fill_gaps
 from .segments.labels import label_key
@@ -78,8 +78,8 @@ from .segments.rigidity import UNIT_MM, drop_outliers
 from .topdown import HEAD_MARKERS, MARKERS as SEGMENT_MARKERS, lumbar_joint_centre, \
     segment_centres
 
-__all__ = ["LUMBAR_RULE", "GAIT_BACK_OFFSET_M", "CUTOFF_HZ", "SEGMENT_COLUMNS",
-           "recording_drive", "mot_drive", "drive_of"]
+__all__ = ["LUMBAR_RULE", "GAIT_BACK_OFFSET_M", "CUTOFF_HZ", "recording_drive", "mot_drive",
+           "drive_of"]
 
 #: How the lumbar angle is taken from skin markers (module docstring).
 LUMBAR_RULE = ("lumbar angle = thorax flexion relative to the pelvis (no marker between "
@@ -194,10 +194,35 @@ def _segment_roles(content) -> dict | None:
     return {m: keys[label_key(m)] for m in need}
 
 
-#: The bodies of prescribed motion a drive may carry: the drive's column stem and the
-#: top-down estimate's segment (both sides' midpoint for the arms).
-SEGMENT_COLUMNS = {"head": "com_head", "upper_arm": "com_upper_arm",
-                   "forearm": "com_forearm", "hand": "com_hand"}
+
+def _head_arms(content, rec, ljc, sagittal, rate, cutoff_hz, tolerance_mm, max_gap_s, sex):
+    """The drive's centres of mass of head and arms (``com_<seg>_y_m``, ``_z_m``; the arms'
+    the midpoint of both sides, whose out-of-plane and asymmetric motion the sagittal model
+    leaves out) and what was done, or none and why: they are optional, so a file without
+    their markers, or with a gap in one longer than ``max_gap_s``, still gives a drive."""
+    roles = _segment_roles(content)
+    if roles is None:
+        return {}, "absent (not every marker of trunkdyn.topdown.MARKERS)"
+    head = "the head's axis from LFHD, RFHD, LBHD, RBHD" if "LFHD" in roles else \
+        "the head on the torso's axis"
+    try:
+        marks = _positions(content, rec, roles, tolerance_mm, max_gap_s)
+    except InputError as err:
+        if "LFHD" not in roles:
+            return {}, f"absent ({err.problem})"
+        roles = {r: lab for r, lab in roles.items() if r not in HEAD_MARKERS}
+        head = f"the head on the torso's axis ({err.problem})"
+        try:
+            marks = _positions(content, rec, roles, tolerance_mm, max_gap_s)
+        except InputError as err2:
+            return {}, f"absent ({err2.problem})"
+    com = segment_centres(marks, ljc, sex)
+    centres = {}
+    for seg, (ycol, zcol) in SEGMENTS.items():
+        point = com[seg] if seg in com else 0.5 * (com[f"{seg}_L"] + com[f"{seg}_R"])
+        centres[f"{ycol}_m"], centres[f"{zcol}_m"] = (_smooth(v, rate, cutoff_hz)
+                                                      for v in sagittal(point))
+    return centres, f"centres of mass from the markers (Dumas & Wojtusch 2018, {head})"
 
 
 def recording_drive(content, *, standing=None, markers: dict | None = None,
@@ -269,20 +294,8 @@ def recording_drive(content, *, standing=None, markers: dict | None = None,
         h = _positions(content, rec, hands, rigid_tolerance_mm, max_gap_s)
         mid = np.mean([h[m] for m in hands], axis=0)
         hy, hz = (_smooth(v, rate, cutoff_hz) for v in sagittal(mid))
-    centres = {}
-    roles = _segment_roles(content) if "LPSI" in pel else None
-    if roles is not None:
-        marks = _positions(content, rec, roles, rigid_tolerance_mm, max_gap_s)
-        com = segment_centres({**marks, **pel}, ljc, sex)
-        for seg, stem in SEGMENT_COLUMNS.items():
-            point = com[seg] if seg in com else 0.5 * (com[f"{seg}_L"] + com[f"{seg}_R"])
-            cy, cz = (_smooth(v, rate, cutoff_hz) for v in sagittal(point))
-            centres[f"{stem}_y_m"], centres[f"{stem}_z_m"] = cy, cz
-    head_arms_what = ("centres of mass from the markers (Dumas & Wojtusch 2018, "
-                      + ("the head's axis from LFHD, RFHD, LBHD, RBHD)" if "LFHD" in (roles or {})
-                         else "the head on the torso's axis)")
-                      if roles is not None else
-                      "absent (not every marker of trunkdyn.topdown.MARKERS)")
+    centres, head_arms_what = _head_arms(content, rec, ljc, sagittal, rate, cutoff_hz,
+                                         rigid_tolerance_mm, max_gap_s, sex)
     keep = ("format", "c3d_content", "thorax_definition", "pelvis_definition", "labels_used",
             "frames_trimmed_start", "frames_trimmed_end", "gaps_filled", "gap_frames",
             "rigid_tolerance_mm", "rigid_outlier_frames", "sampling_rate_hz")

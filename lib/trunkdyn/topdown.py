@@ -19,7 +19,8 @@ markers, held for the whole recording (there is no grasp or release: for a lift 
 floor, the moments before the pick-up include a load not yet held). ASSUMPTION: the elbow
 joint centre is the lateral elbow marker (Plug-in Gait has no medial one), the hand's
 distal end the finger marker, the head's axis from the cervical joint centre to the centroid
-of the four head markers (LFHD, RFHD, LBHD, RBHD; the torso's axis without them); the
+of the four head markers (LFHD, RFHD, LBHD, RBHD, where all four are in every frame; the
+torso's axis otherwise); the
 segments' rotational inertia is left out (for the torso at most about 6 N·m at 10 rad/s², with a radius of gyration of
 30 % of its length).
 
@@ -104,8 +105,7 @@ def _median_distance(a, b) -> float:
 def _markers(content) -> dict:
     keys = {label_key(lab): i for i, lab in enumerate(content.point_labels)}
     missing = [m for m in MARKERS if label_key(m) not in keys]
-    wanted = MARKERS + (HEAD_MARKERS if all(label_key(m) in keys for m in HEAD_MARKERS)
-                        else ())
+    wanted = MARKERS
     if missing:
         raise InputError(f"the top-down estimate needs the Plug-in Gait markers "
                          f"{', '.join(missing)}, which the file does not have",
@@ -122,6 +122,11 @@ def _markers(content) -> dict:
             raise InputError(f"marker {m} is missing in frames {bad[0]}-{bad[-1]} (fill "
                              "the gaps first)", source=content.source)
         out[m] = xyz
+    # the head markers are optional: used where all four are present in every frame
+    if all(label_key(m) in keys for m in HEAD_MARKERS):
+        head = {m: content.points[:, keys[label_key(m)]] * (1e-3 * unit_mm) for m in HEAD_MARKERS}
+        if all(np.isfinite(v).all() for v in head.values()):
+            out.update(head)
     return out
 
 
@@ -171,7 +176,8 @@ def segment_centres(p, ljc, sex: str = "male") -> dict:
     head_axes = (x, y, zc)
     if all(m in p for m in HEAD_MARKERS):
         yh = _unit(np.mean([p[m] for m in HEAD_MARKERS], axis=0) - cjc)
-        head_axes = (np.cross(yh, zc), yh, zc)
+        xh = _unit(np.cross(yh, zc))
+        head_axes = (xh, yh, np.cross(xh, yh))                 # orthonormal, right-handed
     com = {"cervical": cjc,
            "torso": along(cjc, seg["torso"][1], length, (x, y, zc)),
            "head": along(cjc, seg["head"][1], length * seg["head"][2] / seg["torso"][2],

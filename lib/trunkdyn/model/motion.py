@@ -218,7 +218,9 @@ def resample_cycle(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
     xarray.Dataset
         Dimensions ``time`` (n_steps; coordinate in s, plus coordinate ``step`` = k) and
         ``body`` (:data:`BODIES`); variables ``theta`` (rad), ``theta_dot`` (rad/s) and
-        ``theta_ddot`` (rad/s²), global sagittal angles of eq. 5.1 (cumulative). Attrs:
+        ``theta_ddot`` (rad/s²), global sagittal angles of eq. 5.1 (cumulative), and for an
+        open record ``theta_start`` (rad, per body), its first sample's (a closed cycle's
+        last step is its start). Attrs:
         ``step_s`` (the step Δt, s), ``n_steps``, ``periodic``, ``method``, and
         ``source``/``synthetic``/``note`` from ``ds``. For a per-step optimiser:
         ``out.theta.isel(time=k - 1).values`` is the 6-vector of step k.
@@ -257,8 +259,14 @@ def resample_cycle(ds: xr.Dataset, n_steps: int = DEFAULTS.muscle_forces.n_steps
     attrs = {k: ds.attrs[k] for k in ("source", "synthetic", "note", "subject")
              if k in ds.attrs}
     attrs.update(step_s=step_s, n_steps=n_steps, periodic=int(periodic), method=method)
+    extra = {}
+    if not periodic:               # an open record's first posture is not one of its steps
+        extra["theta_start"] = ("body", vertebral_angles(y[:1, 0], y[:1, 1])[0],
+                                {"units": "rad", "long_name": "global sagittal angle at the "
+                                                              "record's first sample"})
     return xr.Dataset(
         {
+            **extra,
             "theta": (dims, theta, {"units": "rad", "long_name": "global sagittal angle"}),
             "theta_dot": (dims, theta_dot, {"units": "rad/s",
                                             "long_name": "angular velocity"}),
@@ -394,6 +402,12 @@ def _with_prescribed_bodies(kin, ds, t, pos, phi, masses: dict, gravity: float):
         forces.append(h[:, 2:])
         weights.append(float(kin.attrs["load_kg"]))
     r = np.sum(forces, axis=0)                                       # (n, 2)
+    weak = np.hypot(r[:, 0], r[:, 1]) < 1e-3 * gravity * sum(weights)
+    if weak.any():                 # a couple alone has no line of action (a body in free fall)
+        raise InputError(f"head, arms and the load press on the thorax with almost no force "
+                         f"at step(s) {', '.join(str(int(k) + 1) for k in np.flatnonzero(weak))}"
+                         " (their accelerations cancel gravity): not a movement this model "
+                         "takes", source=ds.attrs.get("source") or None)
     moment = np.sum([p[:, 0] * f[:, 1] - p[:, 1] * f[:, 0] for p, f in zip(points, forces)],
                     axis=0)
     centre = np.sum([w * p for w, p in zip(weights, points)], axis=0) / sum(weights)

@@ -138,23 +138,28 @@ def setup_for(subject, model: Model = DEFAULTS.model, kin=None, *, cache: bool =
     if posture != "upright" and kin is None:
         raise InputError(f"the {posture} rest posture needs the kinematics")
     theta = None if kin is None else np.asarray(kin["theta"].values, float)
+    start = None
+    if kin is not None:            # the record's first posture (a closed cycle's last step)
+        start = (np.asarray(kin["theta_start"].values, float) if "theta_start" in kin
+                 else theta[-1])
 
     def build():
-        return _setup(subject, model, theta, posture)
+        return _setup(subject, model, theta, posture, start)
 
     if not cache:
         return build()
     versions = {lib: version(lib) for lib in ("numpy", "scipy", "sympy", "mujoco", "myo-sim")}
     who = int(subject) if isinstance(subject, int) else repr(subject.as_dict())
     versions["inputs"] = repr((who, model.model_dump_json(), posture,
-                               None if theta is None else theta.tobytes().hex()))
+                               None if theta is None else theta.tobytes().hex(),
+                               None if start is None else start.tobytes().hex()))
     return cached_pickle("setup", build, [*problem_key_sources(), TABLE_6_1], versions)
 
 
-def _setup(subject, model: Model, theta, posture: str):
+def _setup(subject, model: Model, theta, posture: str, start=None):
     """:func:`setup_for`'s computation (``subject`` a Table 6.1 number or a Subject,
     ``model`` resolved, ``theta`` the rotations or None, ``posture`` of
-    :func:`rest_posture`)."""
+    :func:`rest_posture`, ``start`` the record's first posture)."""
     from ..model import anthropometry as an
     from ..model import geometry as geo
     from ..model.muscles import myotorso_muscles
@@ -166,8 +171,8 @@ def _setup(subject, model: Model, theta, posture: str):
         s = an.with_head_arms(s)
     q0 = geo.standing_q(s.disc_height)
     if posture != "upright":
-        # cycle_start: the cycle closes where it starts; mean: the cycle's mean posture
-        q0[0::3] = theta[-1] if posture == "cycle_start" else theta.mean(0)
+        # cycle_start: the record's first posture; mean: the cycle's mean posture
+        q0[0::3] = start if posture == "cycle_start" else theta.mean(0)
     rest = rest_lengths(s, model.discs, model.gravity_m_s2, q_standing=q0)
     muscles = myotorso_muscles(s, project_force=model.project_oblique_force,
                                abdominal_wall=model.abdominal_wall)

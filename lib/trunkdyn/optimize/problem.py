@@ -93,8 +93,8 @@ def _positions(nlp: CasadiNLP, model, jerk_weight: float) -> dict:
 
 
 def _inputs_key(setup: Setup, bounds: Bounds, cost: CostParameters, dt: float,
-                jerk_weight: float, moving_base: bool = False, reserves: bool = False,
-                reserve_torque_N_m: float = 1.0) -> str:
+                jerk_weight: float, moving_base: bool, reserves: bool,
+                reserve_torque_N_m: float) -> str:
     """SHA-256 of everything the translated problem is a function of, besides the code."""
     h = hashlib.sha256(pickle.dumps(setup, protocol=4))
     h.update(pickle.dumps((bounds.model_dump(), cost.model_dump(), float(dt),

@@ -154,6 +154,11 @@ def summary(ds, failed_steps=(), peak_python_bytes=None, timings=None) -> dict:
     return out
 
 
+def _ratio(a, b) -> float:
+    """a / b, 0 where both are 0 (nothing to share)."""
+    return 0.0 if float(b) == 0.0 and float(a) == 0.0 else float(a) / float(b)
+
+
 def reserve_shares(ds) -> dict:
     """The net moment about L5–S1 and what the reserves supply of it and at every disc.
 
@@ -163,8 +168,9 @@ def reserve_shares(ds) -> dict:
     (``reserve_torque_N_m``): ``reserve_share_peak``, the largest reserve torque at L5–S1
     over the largest net moment there; ``reserve_peak_Nm``, each disc's largest reserve
     torque; ``reserve_share_by_disc``, that torque over the largest moment the muscles and
-    the reserve supply together at the disc (Σ tension × moment arm + reserve), the share of
-    the muscles' work the reserves stand in for where the L5–S1 balance does not reach.
+    the reserve supply together at the disc (Σ tension × moment arm + reserve; the two
+    peaks at their own steps), the share of the muscles' moment the reserves stand in for
+    where the L5–S1 balance does not reach (0 where neither acts).
     """
     tissues = np.array([l5s1_balance(ds, t)["demand_N_m"] for t in range(ds.sizes["time"])])
     has = "reserve_torque_N_m" in ds
@@ -177,10 +183,11 @@ def reserve_shares(ds) -> dict:
         tau = ds["reserve_torque_N_m"].values                      # (time, disc)
         muscles = np.einsum("tm,tmd->td", ds["tension_N"].values, ds["moment_arm_m"].values)
         discs = [str(d) for d in ds["disc"].values]
-        out["reserve_share_peak"] = float(np.abs(reserve).max() / np.abs(net).max())
-        out["reserve_peak_Nm"] = dict(zip(discs, np.abs(tau).max(0).tolist()))
-        out["reserve_share_by_disc"] = dict(zip(
-            discs, (np.abs(tau).max(0) / np.abs(muscles + tau).max(0)).tolist()))
+        peak_tau, peak_all = np.abs(tau).max(0), np.abs(muscles + tau).max(0)
+        out["reserve_share_peak"] = _ratio(np.abs(reserve).max(), np.abs(net).max())
+        out["reserve_peak_Nm"] = dict(zip(discs, peak_tau.tolist()))
+        out["reserve_share_by_disc"] = {d: _ratio(a, b)
+                                        for d, a, b in zip(discs, peak_tau, peak_all)}
     return out
 
 
