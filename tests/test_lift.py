@@ -159,13 +159,24 @@ def test_one_rest_posture_rule_for_every_subject():
     from trunkdyn.model import anthropometry as an
     from trunkdyn.optimize import assembly
 
+    from trunkdyn.model import geometry as geo
+    from trunkdyn.model.statics import rest_lengths
+
     own = an.scaled_subject(81.7, 1.73)
     assert DEFAULTS.model.rest_posture == "standing"
-    for who in (own, 1, 2, 3, 4, 5):
-        assert assembly.rest_posture(who, moving=True) == "upright"
-        assert assembly.rest_posture(who) == "cycle_start"
+    assert assembly.rest_posture(own, moving=True) == "upright"
     upright = DEFAULTS.model.updated({"rest_posture": "upright"}, where="model")
     assert assembly.rest_posture(2, upright) == "upright" == assembly.rest_posture(own, upright)
+    # every Table 6.1 subject's disc springs are unloaded at its closed cycle's start (its
+    # last step), subject 2 as the others (it rested upright under the per-subject rule)
+    for sid in (1, 2, 3, 4, 5):
+        kin = assembly.cycle_kinematics(sid, 12)
+        setup = assembly.setup_for(sid, DEFAULTS.model, kin)
+        q0 = geo.standing_q(setup.subject.disc_height)
+        q0[0::3] = kin["theta"].values[-1]
+        np.testing.assert_allclose(setup.rest, rest_lengths(
+            setup.subject, DEFAULTS.model.discs, DEFAULTS.model.gravity_m_s2, q_standing=q0),
+            rtol=1e-12, err_msg=f"subject {sid}")
 
 
 # ---- the chapter's references -------------------------------------------------------------
@@ -319,7 +330,19 @@ def test_head_and_arms_are_moved_joined_or_left_out_as_asked():
     assert float(abs(moved["eom_residual"]).max()) < 1e-6
     # (that they are not joined to the thorax as well: the Newton-Euler test above)
     w = moved["thorax_load"].sel(hand_dof=["F_y", "F_z"]).values
-    assert np.all(np.hypot(w[:, 0], w[:, 1]) > 0.9 * 0.161 * 81.7 * 9.81)   # their weight
+    weight = 0.161 * 81.7 * 9.81                       # head and arms, Dumas & Wojtusch
+    assert np.all(np.hypot(w[:, 0], w[:, 1]) > 0.9 * weight)
+    # left out, the net L5/S1 moment lacks their weight's moment in the stoop (they hang
+    # 0.4-0.6 m in front of the joint there): 55-66 N·m at the first three of four steps
+    from trunkdyn.optimize.results import l5s1_balance
+
+    def net(ds):
+        return np.array([l5s1_balance(ds, t)["demand_N_m"]
+                         + float(ds["reserve_torque_N_m"].sel(disc="L5-S1")[t])
+                         for t in range(ds.sizes["time"])])
+
+    lack = (net(moved) - net(bare))[:3]
+    assert np.all(lack > 0.3 * weight) and np.all(lack < 0.7 * weight)
 
 
 def test_an_open_record_rests_at_its_first_sample():
