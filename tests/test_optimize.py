@@ -462,6 +462,39 @@ def test_compiled_chain_gives_the_same_derivatives(problem, monkeypatch, tmp_pat
             np.testing.assert_array_equal(np.asarray(u), np.asarray(v))
 
 
+
+@pytest.mark.skipif(shutil.which("tcc") is None, reason="tcc is not installed")
+def test_compiled_step_solver_iterates_as_casadi_s_own(problem, monkeypatch, tmp_path):
+    """A step's Ipopt solver on its compiled derivative functions takes the same iterations
+    to the same bits as the solver that derives them in CasADi's virtual machine, and a
+    second NLP of the same graph loads the library instead of building another."""
+    from trunkdyn.optimize.compiled import ENV_CACHE, ENV_COMPILE
+
+    prob, kin = problem
+    th, thd, thdd = starts.kinematics_arrays(kin)
+    x_prev = starts.initial_guess(prob, kin)[0]
+    t = 20
+    p = starts.step_params(prob, th[t], thd[t], thdd[t], prev=x_prev)
+    x0 = starts.predicted_start(prob, x_prev, th[t], thd[t])
+    monkeypatch.setenv(ENV_CACHE, str(tmp_path))
+    out = {}
+    for flag in ("0", "1", "1"):
+        monkeypatch.setenv(ENV_COMPILE, flag)
+        nlp = step_nlp.CasadiNLP.from_parts(prob.nlp.parts(), options=prob.nlp.options)
+        derived = nlp.derivative_functions()
+        res = nlp.solve(np.clip(x0, nlp.lbx, nlp.ubx), p=p)
+        assert res.success
+        out.setdefault(flag, []).append((res, derived))
+    libs = list(tmp_path.glob("trunkdyn_*.so"))
+    assert len(libs) == 1
+    (plain, vm), = out["0"]
+    assert all(f.is_a("SXFunction") for f in vm.values())
+    for res, fns in out["1"]:
+        assert not any(f.is_a("SXFunction") for f in fns.values())
+        assert res.iterations == plain.iterations > 3
+        np.testing.assert_array_equal(res.x, plain.x)
+        np.testing.assert_array_equal(res.lam_g, plain.lam_g)
+
 def _onset_problem(sid: int, force_length: str):
     """Subject ``sid``'s configured model with ``model.hill.force_length`` set, without
     reserves (whether the muscles alone can balance it), and the first 16 steps of its

@@ -6,18 +6,30 @@ parameters are the model's mutable ``Param``s: the kinematics and the previous s
 step are numbers passed to the same solver. It also gives the step's objective, constraint,
 Jacobian and Lagrangian-Hessian functions that :class:`~.cycle_nlp.CycleNLP` maps over the
 steps of a cycle.
+
+The step's Ipopt solver evaluates its gradient, constraint Jacobian and Lagrangian
+Hessian as compiled code (:mod:`~.compiled`): the very functions CasADi derives for the
+solver, so its iterates are the same bits as with CasADi's virtual machine, in about half
+the time (benchmarks/README.md).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from ..errors import SolverError
+from .compiled import compiled_lazy, derived_key
 from .ipopt import IPOPT_OPTIONS, SolveResult, solve_result
 from .translate import is_constant, pyomo_to_casadi
 
 __all__ = ["CasadiNLP"]
+
+#: The derivative functions of CasADi's ``nlpsol`` (their names there) and the option
+#: that hands each to a solver in place of deriving it again.
+_DERIVATIVES = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
 
 
 class CasadiNLP:
@@ -97,6 +109,7 @@ class CasadiNLP:
         self.function = ca.Function("model", [x, p], [f, g], ["x", "p"], ["f", "g"])
         self._nlp = {"x": x, "p": p, "f": f, "g": g}
         self._solvers = {}          # Ipopt solvers of this step, made on first use
+        self._derived = None        # their derivative functions, compiled on first use
 
     def parts(self) -> dict:
         """What :meth:`from_parts` rebuilds this NLP from: its graph (``serialize()``), its
@@ -134,12 +147,34 @@ class CasadiNLP:
         """Ipopt on this step alone, with the NLP's own options (made on first use)."""
         return self._solver_for(None)
 
+    def derivative_functions(self) -> dict:
+        """The solver's gradient, constraint Jacobian and Lagrangian Hessian (nlpsol's
+        option name → function), compiled where a compiler is available.
+
+        They are the functions ``nlpsol`` derives from this NLP itself (taken from a solver
+        made for the purpose), so a solver given them iterates exactly as one that derives
+        them. The library's key is the step's graph and this module's source: a cached one
+        is loaded without deriving anything."""
+        if self._derived is None:
+            key = derived_key(self.function.serialize(), "step solver derivatives",
+                              Path(__file__).read_bytes())
+
+            def build():
+                oracle = ca.nlpsol("trunkdyn_oracle", "ipopt", self._nlp, self.options)
+                return {name: oracle.get_function(name) for name in _DERIVATIVES}
+
+            fns = compiled_lazy(build, {name: name for name in _DERIVATIVES}, key=key)
+            self._derived = {option: fns[name] for name, option in _DERIVATIVES.items()}
+        return self._derived
+
     def _solver_for(self, extra: dict | None):
-        """The solver with ``extra`` Ipopt options (compiled once per option set)."""
+        """The solver with ``extra`` Ipopt options (made once per option set), on the
+        compiled derivative functions (:meth:`derivative_functions`)."""
         key = None if not extra else tuple(sorted(extra.items()))
         if key not in self._solvers:
             opts = dict(self.options)
             opts.update(extra or {})
+            opts.update(self.derivative_functions())
             self._solvers[key] = ca.nlpsol("trunkdyn" if key is None else "trunkdyn_opts",
                                            "ipopt", self._nlp, opts)
         return self._solvers[key]
