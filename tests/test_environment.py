@@ -10,6 +10,7 @@ project's own installer refuses in an empty environment.
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 from importlib import metadata
@@ -134,14 +135,19 @@ def test_lock_installs_into_an_empty_environment_with_the_projects_installer(tmp
     assert subprocess.run([str(uv), "--version"], capture_output=True, text=True,
                           check=True).stdout.split()[1] == want
     venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
-    sync = subprocess.run([str(uv), "pip", "sync", "--quiet", "--require-hashes", "--python",
-                           str(venv / "bin" / "python"), str(LOCK)],
-                          capture_output=True, text=True, timeout=600)
-    assert sync.returncode == 0, sync.stderr[-3000:]
-    check = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "check"],
-                           capture_output=True, text=True, timeout=120)
-    assert check.returncode == 0, check.stdout + check.stderr
+    try:
+        subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+        sync = subprocess.run([str(uv), "pip", "sync", "--quiet", "--require-hashes",
+                               "--python", str(venv / "bin" / "python"), str(LOCK)],
+                              capture_output=True, text=True, timeout=600)
+        assert sync.returncode == 0, sync.stderr[-3000:]
+        check = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "check"],
+                               capture_output=True, text=True, timeout=120)
+        assert check.returncode == 0, check.stdout + check.stderr
+    finally:
+        # the environment is 1.7 GB where the installer cannot link from its cache;
+        # pytest keeps the temporary directories of its last three runs
+        shutil.rmtree(venv, ignore_errors=True)
 
 
 def test_setup_installs_with_the_pinned_installer_and_sync():
