@@ -31,7 +31,8 @@ def test_the_lift_meets_the_chapter_criteria(tiny_lift):
     assert s["synthetic"] is False and s["failed_steps"] == []
     assert s["ipopt_status"] == "Solve_Succeeded" and s["moving_pelvis"] is True
     assert s["load_from_s"] == DEFAULTS.lift.load_from_s == lift["top_down_summary"]["load_from_s"]
-    assert lift["ds"].attrs["rest_posture"] == "upright"
+    assert lift["ds"].attrs["rest_posture"] == "standing"            # the rule,
+    assert lift["ds"].attrs["rest_posture_at"] == "upright"          # for a moving pelvis
     comp = rl.comparison(lift)
     assert abs(comp["peak_ratio"] - 1) <= 0.15
     assert s["reserve_share_peak"] <= 0.05
@@ -332,6 +333,18 @@ def test_head_and_arms_are_moved_joined_or_left_out_as_asked():
     w = moved["thorax_load"].sel(hand_dof=["F_y", "F_z"]).values
     weight = 0.161 * 81.7 * 9.81                       # head and arms, Dumas & Wojtusch
     assert np.all(np.hypot(w[:, 0], w[:, 1]) > 0.9 * weight)
+    # a subject scaled as female moves the female table's head and arms (0.151 of the
+    # body mass against 0.161) unless told otherwise
+    from trunkdyn.optimize.assembly import cycle_kinematics, prescribed_head_arms
+
+    her = scaled_subject(81.7, 1.73, sex="female")
+    female, _ = muscle_forces(her, config, drive=drive)
+    load = {sex: cycle_kinematics(her, 4, None, drive, head_arms_kg=prescribed_head_arms(
+        her, drive, sex))["thorax_load"].sel(hand_dof=["F_y", "F_z"]).values
+        for sex in ("female", "male")}
+    got = female["thorax_load"].sel(hand_dof=["F_y", "F_z"]).values
+    np.testing.assert_allclose(got, load["female"], rtol=1e-12)
+    assert np.abs(got - load["male"]).max() > 0.02 * weight
     # left out, the net L5/S1 moment lacks their weight's moment in the stoop (they hang
     # 0.4-0.6 m in front of the joint there): 55-66 N·m at the first three of four steps
     from trunkdyn.optimize.results import l5s1_balance

@@ -101,7 +101,8 @@ def _args_muscle_forces(p):
                    help="with --mass-kg: measured torso length (C7 to the mid-hip joint "
                         "centre), m, instead of one from the stature")
     p.add_argument("--sex", choices=("male", "female"), default=None,
-                   help="with --mass-kg: de Leva's trunk-to-stature ratio (default male)")
+                   help="with --mass-kg: de Leva's trunk-to-stature ratio, and the masses of "
+                        "head and arms and the lumbar joint centre of a recording (default male)")
     p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
                    help=f"solution scheme (default: params.yaml, {DEFAULTS.muscle_forces.scheme})")
     p.add_argument("--angles", default=None,
@@ -182,7 +183,7 @@ def _run_muscle_forces(args):
                             load_from_s=args.load_from_s, reserves=args.reserves,
                             head_arms=args.head_arms,
                             recording=args.recording, standing=args.standing,
-                            markers=args.markers, sex=args.sex or "male", out=args.out,
+                            markers=args.markers, sex=args.sex, out=args.out,
                             summary=args.summary, sto=args.sto)
     who = (f"subject {summ['subject']}" if "anthropometry" not in summ else
            f"a subject of {summ['anthropometry']['total_mass_kg']:g} kg, torso "

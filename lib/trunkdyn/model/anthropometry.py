@@ -12,7 +12,7 @@ All quantities are SI (kg, m, kg·m²).
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -91,6 +91,9 @@ class Subject:
     thorax_com_m : float or None
         Height of the thorax's centre of mass above its origin, m, when it differs from
         h_0/2 (head and arms added, :func:`with_head_arms`); ``None``: h_0/2 (eq. 5.7).
+    sex : {"male", "female"} or None
+        The sex a subject made from its anthropometry was scaled for (:func:`scaled_subject`;
+        de Leva's and Dumas's segment tables differ by sex); ``None`` for Table 6.1's.
     """
 
     id: int
@@ -103,6 +106,7 @@ class Subject:
     disc_height: np.ndarray = field(
         default_factory=lambda: np.array([DISC_STANDING_HEIGHT_M[d] for d in DISCS]))
     thorax_com_m: float | None = None
+    sex: str | None = None
 
     @property
     def com(self) -> np.ndarray:
@@ -256,7 +260,7 @@ def scaled_subject(mass_kg: float, height_m: float | None = None, *,
            "thorax_length_cm": str(r["thorax_length"] * torso_cm),
            "lumbar_length_cm": str(lumbar_cm),
            "vertebral_height_cm": str(r["vertebral_height"] * lumbar_cm)}
-    return _subject_from_row(row, "anthropometry")
+    return replace(_subject_from_row(row, "anthropometry"), sex=sex)
 
 
 def preset_id(s: "int | Subject") -> int | None:

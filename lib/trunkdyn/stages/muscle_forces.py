@@ -64,11 +64,35 @@ def anthropometry_of(s) -> dict | None:
             "mass_kg": d["mass_kg"], "height_m": d["height_m"]}
 
 
+def _movement(subject, config: Config, *, drive, angles, recording, standing, markers, sex):
+    """The drive of :func:`muscle_forces` (read from its file, or made from a recording)
+    and the sex of the subject's segments: ``sex``, else the one the subject was scaled
+    for, else male."""
+    from ..model.anthropometry import Subject
+
+    if sex is None:
+        sex = (subject.sex if isinstance(subject, Subject) else None) or "male"
+    if recording is not None:
+        from ..drive import drive_of
+        from ..errors import InputError
+
+        if drive is not None or angles is not None:
+            raise InputError("give the movement once: a recording, a drive or an angle file")
+        drive = drive_of(recording, standing=standing, markers=markers,
+                         max_gap_s=config.preprocess.max_gap_s,
+                         rigid_tolerance_mm=config.preprocess.rigid_tolerance_mm, sex=sex)
+    if isinstance(drive, (str, os.PathLike)):
+        from ..io.drive import read_drive_file
+
+        drive = read_drive_file(drive)
+    return drive, sex
+
+
 def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None,
                   load_kg: float = 0.0, load_from_s: float | None = None,
                   reserves: bool | None = None,
                   head_arms: bool | None = None, recording=None,
-                  standing=None, markers=None, sex: str = "male",
+                  standing=None, markers=None, sex: str | None = None,
                   measure_memory: bool = False, out=None, summary=None, sto=None):
     """Solve one subject's cycle by ``config.muscle_forces.scheme``: a Table 6.1 subject by
     number, or a :class:`~trunkdyn.model.anthropometry.Subject` made from its anthropometry
@@ -77,7 +101,8 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     ``angles`` or a ``drive`` (a movement on a moving pelvis, :mod:`trunkdyn.io.drive`;
     ``load_kg`` held in its hands, from ``load_from_s`` if given; or a ``recording``, .c3d with its ``standing`` trial
     and ``markers`` map, or OpenSim's .mot, made into a drive by
-    :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre). ``reserves`` (default ``muscle_forces.reserves``) adds a heavily
+    :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre; by default the
+    sex the subject was scaled for, else male). ``reserves`` (default ``muscle_forces.reserves``) adds a heavily
     weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
     reserve_forces`), so that a measured movement the muscles cannot carry still solves
     and says how much they lack (``reserve_share_peak``). ``head_arms`` (default: for a
@@ -99,19 +124,8 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
 
     config = config.resolved()
     mf = config.muscle_forces
-    if recording is not None:
-        from ..drive import drive_of
-        from ..errors import InputError
-
-        if drive is not None or angles is not None:
-            raise InputError("give the movement once: a recording, a drive or an angle file")
-        drive = drive_of(recording, standing=standing, markers=markers,
-                         max_gap_s=config.preprocess.max_gap_s,
-                         rigid_tolerance_mm=config.preprocess.rigid_tolerance_mm, sex=sex)
-    if isinstance(drive, (str, os.PathLike)):
-        from ..io.drive import read_drive_file
-
-        drive = read_drive_file(drive)
+    drive, sex = _movement(subject, config, drive=drive, angles=angles, recording=recording,
+                           standing=standing, markers=markers, sex=sex)
     if head_arms is None:
         head_arms = True if drive is not None else config.model.head_arms
     # a drive with the centres of head and arms moves them; else the thorax carries them
@@ -141,8 +155,10 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     ds = sc.to_dataset(problem, sol, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
     ds.attrs["head_arms"] = ("prescribed motion from the drive" if moved is not None else
                              "joined to the thorax" if config.model.head_arms else "none")
-    ds.attrs["rest_posture"] = assembly.rest_posture(subject, config.model,
-                                                     moving=drive is not None)
+    # the rule (model.rest_posture) and the posture it gives this movement
+    ds.attrs["rest_posture"] = config.model.rest_posture
+    ds.attrs["rest_posture_at"] = assembly.rest_posture(subject, config.model,
+                                                        moving=drive is not None)
     custom = anthropometry_of(setup.subject)
     if custom is not None:
         ds.attrs["anthropometry"] = json.dumps(custom)

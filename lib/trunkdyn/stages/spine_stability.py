@@ -251,7 +251,8 @@ def _with_stability(ds, setup, config: Config, subject: int, constrained: bool, 
                     constraint_refreezes=int(getattr(sol, "refreezes", 0)),
                     constraint_margin_raised_by_N_m_rad=float(getattr(sol, "margin_raised_by",
                                                                       0.0)),
-                    rest_posture=rest_posture(subject, config.model))
+                    rest_posture=config.model.rest_posture,
+                    rest_posture_at=rest_posture(subject, config.model))
     return ds, summary(ds, timings)
 
 
