@@ -5,6 +5,7 @@ an independent check. Also the literature anchors and the penalty experiment's s
 from __future__ import annotations
 
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -287,6 +288,35 @@ def test_penalty_step_is_no_worse_than_the_exact_step():
     r_e = np.asarray(g_e)[problem.pos["eom"]]
     assert float(f_e) + PENALTY * float(r_e @ r_e) == pytest.approx(exact.objective, rel=1e-6)
 
+
+
+@pytest.mark.skipif(shutil.which("tcc") is None, reason="tcc is not installed")
+def test_penalty_solver_on_compiled_derivatives_iterates_as_casadi_s_own(monkeypatch, tmp_path):
+    """Appendix B's penalty step on compiled derivative functions takes the same iterations
+    to the same bits as on CasADi's virtual machine."""
+    from trunkdyn.optimize import schemes as sc, starts
+    from trunkdyn.optimize.assembly import cycle_kinematics as kinematics, problem_for, setup_for
+    from trunkdyn.optimize.compiled import ENV_CACHE, ENV_COMPILE
+    from trunkdyn.stages.penalty import _penalty_solver, penalty_config
+
+    cfg = penalty_config(DEFAULTS, 4)
+    kin = kinematics(2, 4)
+    problem = problem_for(setup_for(2, cfg.model, kin), kin, cfg.muscle_forces)
+    lbx, ubx, lbg, ubg = sc.first_step_bounds(problem, "free")
+    th, thd, thdd = (np.asarray(kin[v].values[0], float)
+                     for v in ("theta", "theta_dot", "theta_ddot"))
+    p = starts.step_params(problem, th, thd, thdd)
+    x0 = np.clip(starts.initial_guess(problem, kin.isel(time=[0]))[0], lbx, ubx)
+    monkeypatch.setenv(ENV_CACHE, str(tmp_path))
+    out = {}
+    for flag in ("0", "1"):
+        monkeypatch.setenv(ENV_COMPILE, flag)
+        solver, keep = _penalty_solver(problem)
+        sol = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg[keep], ubg=ubg[keep])
+        out[flag] = (np.asarray(sol["x"]).ravel(), solver.stats()["iter_count"])
+    assert list(tmp_path.glob("trunkdyn_*.so"))
+    assert out["0"][1] == out["1"][1] > 3
+    np.testing.assert_array_equal(out["0"][0], out["1"][0])
 
 def test_passive_balance_gravity_is_minus_the_potentials_derivative():
     """The balance's gravity demand about each level equals −dV_g/dφ, the change of the

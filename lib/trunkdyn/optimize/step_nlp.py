@@ -25,11 +25,31 @@ from .compiled import compiled_lazy, derived_key
 from .ipopt import IPOPT_OPTIONS, SolveResult, solve_result
 from .translate import is_constant, pyomo_to_casadi
 
-__all__ = ["CasadiNLP"]
+__all__ = ["CasadiNLP", "compiled_derivatives"]
 
 #: The derivative functions of CasADi's ``nlpsol`` (their names there) and the option
 #: that hands each to a solver in place of deriving it again.
 _DERIVATIVES = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hess_lag"}
+
+
+def compiled_derivatives(nlp: dict, options: dict | None = None) -> dict:
+    """The gradient, constraint Jacobian and Lagrangian Hessian that CasADi's ``nlpsol``
+    derives for ``nlp`` (its x, p, f and g), compiled where a compiler is available
+    (:mod:`~.compiled`), as the options that hand them to an Ipopt solver (``grad_f``,
+    ``jac_g``, ``hess_lag``).
+
+    They are taken from a solver made for the purpose, so a solver given them iterates
+    exactly as one that derives them itself. The library's key is the NLP's graph and this
+    module's source: a cached library is loaded without deriving anything."""
+    graph = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).serialize()
+    key = derived_key(graph, "nlpsol derivatives", Path(__file__).read_bytes())
+
+    def build():
+        oracle = ca.nlpsol("trunkdyn_oracle", "ipopt", nlp, dict(options or {}))
+        return {name: oracle.get_function(name) for name in _DERIVATIVES}
+
+    fns = compiled_lazy(build, {name: name for name in _DERIVATIVES}, key=key)
+    return {option: fns[name] for name, option in _DERIVATIVES.items()}
 
 
 class CasadiNLP:
@@ -148,23 +168,10 @@ class CasadiNLP:
         return self._solver_for(None)
 
     def derivative_functions(self) -> dict:
-        """The solver's gradient, constraint Jacobian and Lagrangian Hessian (nlpsol's
-        option name → function), compiled where a compiler is available.
-
-        They are the functions ``nlpsol`` derives from this NLP itself (taken from a solver
-        made for the purpose), so a solver given them iterates exactly as one that derives
-        them. The library's key is the step's graph and this module's source: a cached one
-        is loaded without deriving anything."""
+        """The solver's gradient, constraint Jacobian and Lagrangian Hessian
+        (:func:`compiled_derivatives` of this NLP), made once."""
         if self._derived is None:
-            key = derived_key(self.function.serialize(), "step solver derivatives",
-                              Path(__file__).read_bytes())
-
-            def build():
-                oracle = ca.nlpsol("trunkdyn_oracle", "ipopt", self._nlp, self.options)
-                return {name: oracle.get_function(name) for name in _DERIVATIVES}
-
-            fns = compiled_lazy(build, {name: name for name in _DERIVATIVES}, key=key)
-            self._derived = {option: fns[name] for name, option in _DERIVATIVES.items()}
+            self._derived = compiled_derivatives(self._nlp, self.options)
         return self._derived
 
     def _solver_for(self, extra: dict | None):

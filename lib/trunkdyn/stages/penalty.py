@@ -58,6 +58,7 @@ def _penalty_solver(problem):
     import casadi as ca
 
     from ..optimize.baseline import PENALTY
+    from ..optimize.step_nlp import compiled_derivatives
 
     nlp = problem.nlp._nlp
     eom = problem.pos["eom"]
@@ -65,9 +66,10 @@ def _penalty_solver(problem):
     f = nlp["f"] + PENALTY * ca.sumsqr(nlp["g"][eom.tolist()])
     opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
             "ipopt.tol": 1e-8, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive"}
-    solver = ca.nlpsol("penalty", "ipopt",
-                       {"x": nlp["x"], "p": nlp["p"], "f": f, "g": nlp["g"][keep.tolist()]},
-                       opts)
+    penalised = {"x": nlp["x"], "p": nlp["p"], "f": f, "g": nlp["g"][keep.tolist()]}
+    # its derivatives compiled, as every step's (the same iterates)
+    opts.update(compiled_derivatives(penalised, opts))
+    solver = ca.nlpsol("penalty", "ipopt", penalised, opts)
     return solver, keep
 
 
