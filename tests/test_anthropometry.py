@@ -104,6 +104,7 @@ def test_muscle_forces_of_a_subject_file(capsys, tmp_path, angle_file):
     summ = json.loads(res.stdout)
     assert summ["subject"] == an.CUSTOM_ID and summ["steps"] == 12
     assert summ["anthropometry"]["total_mass_kg"] == 59.87
+    assert summ["anthropometry"]["sex"] == "male"
     assert summ["anthropometry"]["torso_length_m"] == pytest.approx(1.503 * 0.6033 / 1.741)
     assert summ["ipopt_status"] == "Solve_Succeeded" and summ["synthetic"] is True
 

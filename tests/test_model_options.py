@@ -296,8 +296,11 @@ def test_penalty_solver_on_compiled_derivatives_iterates_as_casadi_s_own(monkeyp
     to the same bits as on CasADi's virtual machine."""
     from trunkdyn.optimize import schemes as sc, starts
     from trunkdyn.optimize.assembly import cycle_kinematics as kinematics, problem_for, setup_for
+    import casadi as ca
+
+    from trunkdyn.optimize.baseline import PENALTY
     from trunkdyn.optimize.compiled import ENV_CACHE, ENV_COMPILE
-    from trunkdyn.stages.penalty import _penalty_solver, penalty_config
+    from trunkdyn.stages.penalty import PENALTY_OPTIONS, _penalty_solver, penalty_config
 
     cfg = penalty_config(DEFAULTS, 4)
     kin = kinematics(2, 4)
@@ -308,15 +311,20 @@ def test_penalty_solver_on_compiled_derivatives_iterates_as_casadi_s_own(monkeyp
     p = starts.step_params(problem, th, thd, thdd)
     x0 = np.clip(starts.initial_guess(problem, kin.isel(time=[0]))[0], lbx, ubx)
     monkeypatch.setenv(ENV_CACHE, str(tmp_path))
-    out = {}
-    for flag in ("0", "1"):
-        monkeypatch.setenv(ENV_COMPILE, flag)
-        solver, keep = _penalty_solver(problem)
-        sol = solver(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg[keep], ubg=ubg[keep])
-        out[flag] = (np.asarray(sol["x"]).ravel(), solver.stats()["iter_count"])
+    monkeypatch.setenv(ENV_COMPILE, "1")
+    solver, keep = _penalty_solver(problem)
     assert list(tmp_path.glob("trunkdyn_*.so"))
-    assert out["0"][1] == out["1"][1] > 3
-    np.testing.assert_array_equal(out["0"][0], out["1"][0])
+    # the same NLP and options without the compiled functions: CasADi derives its own
+    nlp = problem.nlp._nlp
+    f = nlp["f"] + PENALTY * ca.sumsqr(nlp["g"][problem.pos["eom"].tolist()])
+    plain = ca.nlpsol("plain", "ipopt", {"x": nlp["x"], "p": nlp["p"], "f": f,
+                                         "g": nlp["g"][keep.tolist()]}, PENALTY_OPTIONS)
+    out = {}
+    for name, s in (("plain", plain), ("compiled", solver)):
+        sol = s(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg[keep], ubg=ubg[keep])
+        out[name] = (np.asarray(sol["x"]).ravel(), s.stats()["iter_count"])
+    assert out["plain"][1] == out["compiled"][1] > 3
+    np.testing.assert_array_equal(out["plain"][0], out["compiled"][0])
 
 def test_passive_balance_gravity_is_minus_the_potentials_derivative():
     """The balance's gravity demand about each level equals −dV_g/dφ, the change of the

@@ -466,8 +466,10 @@ def test_compiled_chain_gives_the_same_derivatives(problem, monkeypatch, tmp_pat
 @pytest.mark.skipif(shutil.which("tcc") is None, reason="tcc is not installed")
 def test_compiled_step_solver_iterates_as_casadi_s_own(problem, monkeypatch, tmp_path):
     """A step's Ipopt solver on its compiled derivative functions takes the same iterations
-    to the same bits as the solver that derives them in CasADi's virtual machine, and a
-    second NLP of the same graph loads the library instead of building another."""
+    to the same bits as a plain CasADi solver of the same NLP (which derives them in its
+    virtual machine), and a second NLP of the same graph loads the library, not rebuilds it."""
+    import casadi as ca
+
     from trunkdyn.optimize.compiled import ENV_CACHE, ENV_COMPILE
 
     prob, kin = problem
@@ -475,25 +477,50 @@ def test_compiled_step_solver_iterates_as_casadi_s_own(problem, monkeypatch, tmp
     x_prev = starts.initial_guess(prob, kin)[0]
     t = 20
     p = starts.step_params(prob, th[t], thd[t], thdd[t], prev=x_prev)
-    x0 = starts.predicted_start(prob, x_prev, th[t], thd[t])
+    x0 = np.clip(starts.predicted_start(prob, x_prev, th[t], thd[t]), prob.nlp.lbx, prob.nlp.ubx)
+    bounds = dict(lbx=prob.nlp.lbx, ubx=prob.nlp.ubx, lbg=prob.nlp.lbg, ubg=prob.nlp.ubg)
+    plain = ca.nlpsol("plain", "ipopt", prob.nlp._nlp, prob.nlp.options)
+    ref = plain(x0=x0, p=p, **bounds)
+    ref_x, ref_iter = np.asarray(ref["x"]).ravel(), plain.stats()["iter_count"]
+    assert plain.stats()["success"] and ref_iter > 3
     monkeypatch.setenv(ENV_CACHE, str(tmp_path))
-    out = {}
-    for flag in ("0", "1", "1"):
-        monkeypatch.setenv(ENV_COMPILE, flag)
+    monkeypatch.setenv(ENV_COMPILE, "1")
+    seen = []
+    for _ in range(2):
         nlp = step_nlp.CasadiNLP.from_parts(prob.nlp.parts(), options=prob.nlp.options)
-        derived = nlp.derivative_functions()
-        res = nlp.solve(np.clip(x0, nlp.lbx, nlp.ubx), p=p)
-        assert res.success
-        out.setdefault(flag, []).append((res, derived))
-    libs = list(tmp_path.glob("trunkdyn_*.so"))
-    assert len(libs) == 1
-    (plain, vm), = out["0"]
-    assert all(f.is_a("SXFunction") for f in vm.values())
-    for res, fns in out["1"]:
-        assert not any(f.is_a("SXFunction") for f in fns.values())
-        assert res.iterations == plain.iterations > 3
-        np.testing.assert_array_equal(res.x, plain.x)
-        np.testing.assert_array_equal(res.lam_g, plain.lam_g)
+        fns = nlp.derivative_functions()
+        assert sorted(fns) == ["grad_f", "hess_lag", "jac_g"]
+        assert not any(f.is_a("SXFunction") for f in fns.values())      # the library's
+        res = nlp.solve(x0, p=p)
+        assert res.success and res.iterations == ref_iter
+        np.testing.assert_array_equal(res.x, ref_x)
+        libs = list(tmp_path.glob("trunkdyn_*.so"))
+        assert len(libs) == 1
+        seen.append((libs[0].stat().st_ino, libs[0].stat().st_mtime_ns))
+    assert seen[0] == seen[1]                        # loaded the second time, not rebuilt
+
+
+def test_compiled_derivatives_follow_the_options_that_shape_them(monkeypatch, tmp_path):
+    """Under Ipopt's limited-memory approximation there is no Hessian to hand over, and the
+    library of an exact-Hessian solver is not reused for it; the solver still solves."""
+    import casadi as ca
+
+    from trunkdyn.optimize.compiled import ENV_CACHE
+
+    monkeypatch.setenv(ENV_CACHE, str(tmp_path))
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
+    nlp = {"x": x, "p": p, "f": (x[0] - 1) ** 2 + (x[1] - p) ** 4, "g": x[0] * x[1]}
+    opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes"}
+    exact = step_nlp.compiled_derivatives(nlp, opts)
+    lbfgs = {**opts, "ipopt.hessian_approximation": "limited-memory"}
+    limited = step_nlp.compiled_derivatives(nlp, lbfgs)
+    assert "hess_lag" in exact and "hess_lag" not in limited
+    if shutil.which("tcc"):
+        assert len(list(tmp_path.glob("trunkdyn_*.so"))) == 2
+    solver = ca.nlpsol("s", "ipopt", nlp, {**lbfgs, **limited})
+    sol = solver(x0=[0.5, 0.5], p=2.0, lbg=1.0, ubg=1.0)
+    assert solver.stats()["success"]
+    np.testing.assert_allclose(float(sol["x"][0] * sol["x"][1]), 1.0, atol=1e-7)
 
 def _onset_problem(sid: int, force_length: str):
     """Subject ``sid``'s configured model with ``model.hill.force_length`` set, without

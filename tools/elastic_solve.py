@@ -36,9 +36,7 @@ def _model(args):
         hill["slack_width"] = args.slack_width
     change = {"hill": hill}
     if args.posture:
-        posture = list(model.rest_posture)
-        posture[args.subject - 1] = args.posture
-        change["rest_posture"] = posture
+        change["rest_posture"] = args.posture          # one rule for every subject
     return model.updated(change, where="model")
 
 
@@ -127,7 +125,8 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=60, help="the first N steps of the cycle")
     p.add_argument("--bounds", choices=("relaxed", "appendix_b"), default="relaxed")
     p.add_argument("--wide", action="store_true", help="translational bounds x100")
-    p.add_argument("--posture", choices=("cycle_start", "upright", "mean"), default=None)
+    p.add_argument("--posture", choices=("standing", "cycle_start", "upright", "mean"),
+                   default=None)
     p.add_argument("--max-activation", type=float, default=1.0)
     p.add_argument("--weight", type=float, default=1e3, help="W per N (or N m) of slack")
     p.add_argument("--stiffness-gain", type=float, default=None, help="eq. 5.10 q")
@@ -151,7 +150,7 @@ def main() -> None:
     res = sc._chain(prob, n, {"ipopt.mu_strategy": "adaptive"}).solve(
         starts.initial_guess(prob, kin), params, *sc._chain_bounds(prob, n, first=True))
     print(f"subject {args.subject}, {n} steps, bounds {args.bounds}{' x100' if args.wide else ''}, "
-          f"rest posture {model.rest_posture[args.subject - 1]}, length term "
+          f"rest posture {model.rest_posture}, length term "
           f"{model.hill.force_length}, q {model.hill.stiffness_gain}, max activation "
           f"{args.max_activation}: {res.status} after {res.iterations} iterations, "
           f"{time.perf_counter() - t0:.1f} s")

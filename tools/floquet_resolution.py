@@ -21,8 +21,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 
 def main(argv=None) -> None:
     from trunkdyn.config import DEFAULTS, load_config

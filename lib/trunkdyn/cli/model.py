@@ -101,8 +101,9 @@ def _args_muscle_forces(p):
                    help="with --mass-kg: measured torso length (C7 to the mid-hip joint "
                         "centre), m, instead of one from the stature")
     p.add_argument("--sex", choices=("male", "female"), default=None,
-                   help="with --mass-kg: de Leva's trunk-to-stature ratio, and the masses of "
-                        "head and arms and the lumbar joint centre of a recording (default male)")
+                   help="with --mass-kg: de Leva's trunk-to-stature ratio, and for a recording "
+                        "or drive the masses of the head and arms it moves and the lumbar joint "
+                        "centre (default male)")
     p.add_argument("--scheme", choices=("per-step", "simultaneous"), default=None,
                    help=f"solution scheme (default: params.yaml, {DEFAULTS.muscle_forces.scheme})")
     p.add_argument("--angles", default=None,

@@ -130,6 +130,7 @@ class Subject:
             "height_m": dict(zip(BODIES, map(float, self.height))),
             "inertia_kg_m2": dict(zip(BODIES, map(float, self.inertia))),
             "disc_height_m": dict(zip(DISCS, map(float, self.disc_height))),
+            "sex": self.sex,
         }
 
 

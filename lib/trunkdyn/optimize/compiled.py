@@ -90,12 +90,7 @@ def _build(functions: dict, reverse: tuple, library: Path, cc: str) -> None:
             gen.add(functions[fname])
             if fname in reverse:
                 gen.add(functions[fname].reverse(1))
-        cwd = os.getcwd()
-        os.chdir(tmp)
-        try:
-            gen.generate()
-        finally:
-            os.chdir(cwd)
+        gen.generate(f"{tmp}{os.sep}")      # a prefix: no change of the working directory
         out = Path(tmp) / f"{name}.so"
         proc = subprocess.run([cc, *_COMMAND[1:], "-o", str(out), str(Path(tmp) / f"{name}.c"),
                                "-lm"], capture_output=True, text=True)

@@ -199,6 +199,7 @@ def augmented_step(problem):
     aug = copy.copy(base)
     for name in ("_hess", "_obj", "_con", "_jac", "_linked_jac"):
         aug.__dict__.pop(name, None)
+    aug._solvers, aug._derived = {}, None          # the base's are for the smaller NLP
     xa, pa = ca.vertcat(x, c), ca.vertcat(p, a, b)
     ga = ca.vertcat(g, extra)
     aug._nlp = {"x": xa, "p": pa, "f": f, "g": ga}

@@ -34,22 +34,31 @@ _DERIVATIVES = {"nlp_grad_f": "grad_f", "nlp_jac_g": "jac_g", "nlp_hess_l": "hes
 
 def compiled_derivatives(nlp: dict, options: dict | None = None) -> dict:
     """The gradient, constraint Jacobian and Lagrangian Hessian that CasADi's ``nlpsol``
-    derives for ``nlp`` (its x, p, f and g), compiled where a compiler is available
-    (:mod:`~.compiled`), as the options that hand them to an Ipopt solver (``grad_f``,
-    ``jac_g``, ``hess_lag``).
+    derives for ``nlp`` (its x, p, f and g) with ``options``, compiled where a compiler is
+    available (:mod:`~.compiled`), as the options that hand them to an Ipopt solver
+    (``grad_f``, ``jac_g``, ``hess_lag``; no Hessian under Ipopt's limited-memory
+    approximation, which uses none).
 
     They are taken from a solver made for the purpose, so a solver given them iterates
-    exactly as one that derives them itself. The library's key is the NLP's graph and this
-    module's source: a cached library is loaded without deriving anything."""
+    exactly as one that derives them itself. The library's key is the NLP's graph, the
+    options that can change what ``nlpsol`` derives (every one but Ipopt's own, and
+    Ipopt's Hessian approximation) and this module's source: a cached library is loaded
+    without deriving anything."""
+    options = dict(options or {})
+    names = dict(_DERIVATIVES)
+    if options.get("ipopt.hessian_approximation") == "limited-memory":
+        names.pop("nlp_hess_l")
+    deriving = sorted((k, repr(v)) for k, v in options.items()
+                      if not k.startswith("ipopt.") or k == "ipopt.hessian_approximation")
     graph = ca.Function("nlp", [nlp["x"], nlp["p"]], [nlp["f"], nlp["g"]]).serialize()
-    key = derived_key(graph, "nlpsol derivatives", Path(__file__).read_bytes())
+    key = derived_key(graph, "nlpsol derivatives", repr(deriving), Path(__file__).read_bytes())
 
     def build():
-        oracle = ca.nlpsol("trunkdyn_oracle", "ipopt", nlp, dict(options or {}))
-        return {name: oracle.get_function(name) for name in _DERIVATIVES}
+        oracle = ca.nlpsol("trunkdyn_oracle", "ipopt", nlp, options)
+        return {name: oracle.get_function(name) for name in names}
 
-    fns = compiled_lazy(build, {name: name for name in _DERIVATIVES}, key=key)
-    return {option: fns[name] for name, option in _DERIVATIVES.items()}
+    fns = compiled_lazy(build, {name: name for name in names}, key=key)
+    return {option: fns[name] for name, option in names.items()}
 
 
 class CasadiNLP:

@@ -53,15 +53,16 @@ def model_subject(subject: int | None = None, *, mass_kg=None, height_m=None,
 
 
 def anthropometry_of(s) -> dict | None:
-    """Body mass (kg), torso length (m) and the six bodies' masses (kg) and heights (m) of a
-    subject made from its anthropometry; None for a Table 6.1 subject."""
+    """Body mass (kg), torso length (m), the sex it was scaled for and the six bodies'
+    masses (kg) and heights (m) of a subject made from its anthropometry; None for a
+    Table 6.1 subject."""
     from ..model.anthropometry import preset_id
 
     if preset_id(s) is not None:
         return None
     d = s.as_dict()
     return {"total_mass_kg": float(s.total_mass_kg), "torso_length_m": float(s.torso_length_m),
-            "mass_kg": d["mass_kg"], "height_m": d["height_m"]}
+            "sex": s.sex, "mass_kg": d["mass_kg"], "height_m": d["height_m"]}
 
 
 def _movement(subject, config: Config, *, drive, angles, recording, standing, markers, sex):

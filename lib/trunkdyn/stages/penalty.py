@@ -43,6 +43,12 @@ COLUMNS = ("subject", "steps", "solved_steps", "max_compression_N", "time_of_max
            "table_6_5_shear_N", "seconds")
 
 
+#: Ipopt's options of the penalty step (Ipopt's default tolerance; the penalty makes the
+#: objective ill-conditioned, so a step may take thousands of iterations).
+PENALTY_OPTIONS = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+                   "ipopt.tol": 1e-8, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive"}
+
+
 def penalty_config(config: Config = DEFAULTS, n_steps: int | None = None) -> Config:
     """``config`` with Appendix B's bounds, upright rest lengths for every subject, no
     translational jerk term and no reserves (Appendix B's objective)."""
@@ -64,8 +70,7 @@ def _penalty_solver(problem):
     eom = problem.pos["eom"]
     keep = np.setdiff1d(np.arange(nlp["g"].shape[0]), eom)
     f = nlp["f"] + PENALTY * ca.sumsqr(nlp["g"][eom.tolist()])
-    opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
-            "ipopt.tol": 1e-8, "ipopt.max_iter": 3000, "ipopt.mu_strategy": "adaptive"}
+    opts = dict(PENALTY_OPTIONS)
     penalised = {"x": nlp["x"], "p": nlp["p"], "f": f, "g": nlp["g"][keep.tolist()]}
     # its derivatives compiled, as every step's (the same iterates)
     opts.update(compiled_derivatives(penalised, opts))
