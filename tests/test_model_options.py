@@ -254,16 +254,13 @@ def test_penalty_config_uses_appendix_b_bounds_upright_rest_and_no_reserves():
     assert DEFAULTS.muscle_forces.reserves
 
 
-def test_penalty_step_is_no_worse_than_the_exact_step():
-    """On the first step (free within Appendix B's bounds, no Newmark link), the exact
-    solution is feasible for the penalty problem with zero penalty, so the penalty
-    optimum's P = p + 10^6 Σ r² cannot exceed the exact optimum's power p by more than
-    the solver's accuracy on this ill-conditioned objective (measured: 0.13 %; 1 %
-    allowed), and its residual must then be small."""
+
+def _penalty_first_step():
+    """Subject 2's first step under Appendix B's penalty configuration (4 steps): the
+    problem, its free first-step bounds (lbx, ubx, lbg, ubg), parameters and start."""
     from trunkdyn.optimize import schemes as sc, starts
-    from trunkdyn.optimize.baseline import PENALTY
     from trunkdyn.optimize.assembly import cycle_kinematics as kinematics, problem_for, setup_for
-    from trunkdyn.stages.penalty import _penalty_solver, penalty_config
+    from trunkdyn.stages.penalty import penalty_config
 
     cfg = penalty_config(DEFAULTS, 4)
     kin = kinematics(2, 4)
@@ -273,6 +270,18 @@ def test_penalty_step_is_no_worse_than_the_exact_step():
                      for v in ("theta", "theta_dot", "theta_ddot"))
     p = starts.step_params(problem, th, thd, thdd)
     x0 = starts.initial_guess(problem, kin.isel(time=[0]))[0]
+    return problem, sc.first_step_bounds(problem, "free"), p, x0
+
+def test_penalty_step_is_no_worse_than_the_exact_step():
+    """On the first step (free within Appendix B's bounds, no Newmark link), the exact
+    solution is feasible for the penalty problem with zero penalty, so the penalty
+    optimum's P = p + 10^6 Σ r² cannot exceed the exact optimum's power p by more than
+    the solver's accuracy on this ill-conditioned objective (measured: 0.13 %; 1 %
+    allowed), and its residual must then be small."""
+    from trunkdyn.optimize.baseline import PENALTY
+    from trunkdyn.stages.penalty import _penalty_solver
+
+    problem, (lbx, ubx, lbg, ubg), p, x0 = _penalty_first_step()
     exact = problem.nlp.solve(x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, write_back=False)
     assert exact.success
     solver, keep = _penalty_solver(problem)
@@ -293,23 +302,15 @@ def test_penalty_step_is_no_worse_than_the_exact_step():
 @pytest.mark.skipif(shutil.which("tcc") is None, reason="tcc is not installed")
 def test_penalty_solver_on_compiled_derivatives_iterates_as_casadi_s_own(monkeypatch, tmp_path):
     """Appendix B's penalty step on compiled derivative functions takes the same iterations
-    to the same bits as on CasADi's virtual machine."""
-    from trunkdyn.optimize import schemes as sc, starts
-    from trunkdyn.optimize.assembly import cycle_kinematics as kinematics, problem_for, setup_for
+    to the same bits as a plain CasADi solver of the same NLP."""
     import casadi as ca
 
     from trunkdyn.optimize.baseline import PENALTY
     from trunkdyn.optimize.compiled import ENV_CACHE, ENV_COMPILE
-    from trunkdyn.stages.penalty import PENALTY_OPTIONS, _penalty_solver, penalty_config
+    from trunkdyn.stages.penalty import PENALTY_OPTIONS, _penalty_solver
 
-    cfg = penalty_config(DEFAULTS, 4)
-    kin = kinematics(2, 4)
-    problem = problem_for(setup_for(2, cfg.model, kin), kin, cfg.muscle_forces)
-    lbx, ubx, lbg, ubg = sc.first_step_bounds(problem, "free")
-    th, thd, thdd = (np.asarray(kin[v].values[0], float)
-                     for v in ("theta", "theta_dot", "theta_ddot"))
-    p = starts.step_params(problem, th, thd, thdd)
-    x0 = np.clip(starts.initial_guess(problem, kin.isel(time=[0]))[0], lbx, ubx)
+    problem, (lbx, ubx, lbg, ubg), p, x0 = _penalty_first_step()
+    x0 = np.clip(x0, lbx, ubx)
     monkeypatch.setenv(ENV_CACHE, str(tmp_path))
     monkeypatch.setenv(ENV_COMPILE, "1")
     solver, keep = _penalty_solver(problem)
