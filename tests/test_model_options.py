@@ -305,9 +305,8 @@ def test_penalty_solver_on_compiled_derivatives_iterates_as_casadi_s_own(monkeyp
     to the same bits as a plain CasADi solver of the same NLP."""
     import casadi as ca
 
-    from trunkdyn.optimize.baseline import PENALTY
     from trunkdyn.optimize.compiled import ENV_CACHE, ENV_COMPILE
-    from trunkdyn.stages.penalty import PENALTY_OPTIONS, _penalty_solver
+    from trunkdyn.stages.penalty import PENALTY_OPTIONS, _penalty_nlp, _penalty_solver
 
     problem, (lbx, ubx, lbg, ubg), p, x0 = _penalty_first_step()
     x0 = np.clip(x0, lbx, ubx)
@@ -316,10 +315,7 @@ def test_penalty_solver_on_compiled_derivatives_iterates_as_casadi_s_own(monkeyp
     solver, keep = _penalty_solver(problem)
     assert list(tmp_path.glob("trunkdyn_*.so"))
     # the same NLP and options without the compiled functions: CasADi derives its own
-    nlp = problem.nlp._nlp
-    f = nlp["f"] + PENALTY * ca.sumsqr(nlp["g"][problem.pos["eom"].tolist()])
-    plain = ca.nlpsol("plain", "ipopt", {"x": nlp["x"], "p": nlp["p"], "f": f,
-                                         "g": nlp["g"][keep.tolist()]}, PENALTY_OPTIONS)
+    plain = ca.nlpsol("plain", "ipopt", _penalty_nlp(problem)[0], PENALTY_OPTIONS)
     out = {}
     for name, s in (("plain", plain), ("compiled", solver)):
         sol = s(x0=x0, p=p, lbx=lbx, ubx=ubx, lbg=lbg[keep], ubg=ubg[keep])

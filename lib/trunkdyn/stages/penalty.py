@@ -60,18 +60,27 @@ def penalty_config(config: Config = DEFAULTS, n_steps: int | None = None) -> Con
     return config.updated(changes)
 
 
-def _penalty_solver(problem):
+def _penalty_nlp(problem):
+    """The step's NLP with its equations of motion moved into the objective (weight
+    :data:`~trunkdyn.optimize.baseline.PENALTY`), and the rows of the constraints kept."""
     import casadi as ca
 
     from ..optimize.baseline import PENALTY
-    from ..optimize.step_nlp import compiled_derivatives
 
     nlp = problem.nlp._nlp
     eom = problem.pos["eom"]
     keep = np.setdiff1d(np.arange(nlp["g"].shape[0]), eom)
     f = nlp["f"] + PENALTY * ca.sumsqr(nlp["g"][eom.tolist()])
+    return {"x": nlp["x"], "p": nlp["p"], "f": f, "g": nlp["g"][keep.tolist()]}, keep
+
+
+def _penalty_solver(problem):
+    import casadi as ca
+
+    from ..optimize.step_nlp import compiled_derivatives
+
+    penalised, keep = _penalty_nlp(problem)
     opts = dict(PENALTY_OPTIONS)
-    penalised = {"x": nlp["x"], "p": nlp["p"], "f": f, "g": nlp["g"][keep.tolist()]}
     # its derivatives compiled, as every step's (the same iterates)
     opts.update(compiled_derivatives(penalised, opts))
     solver = ca.nlpsol("penalty", "ipopt", penalised, opts)
