@@ -27,8 +27,9 @@ from __future__ import annotations
 import io
 import re
 
-__all__ = ["setup_figures", "show_figure", "show_animation", "animation_html", "figure_png", "caption_markdown", "figure_caption",
-           "CAPTION_LABEL", "METADATA_KEY", "figure_template_blocks", "SVG_HASHSALT", "FIGURE_DPI"]
+__all__ = ["setup_figures", "show_figure", "show_animation", "animation_html", "figure_png",
+           "caption_markdown", "figure_caption", "CAPTION_LABEL", "METADATA_KEY",
+           "figure_template_blocks", "SVG_HASHSALT", "FIGURE_DPI"]
 
 #: Salt of the ids matplotlib writes into SVG files (random per process otherwise).
 SVG_HASHSALT = "trunkdyn"

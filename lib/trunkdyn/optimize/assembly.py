@@ -23,8 +23,8 @@ import numpy as np
 
 from ..config import DEFAULTS, Config, Model, MuscleForces
 
-__all__ = ["cycle_kinematics", "rest_posture", "setup_for", "strength_setup", "problem_for", "bound_caps",
-           "passive_balance"]
+__all__ = ["cycle_kinematics", "rest_posture", "rest_posture_attrs", "setup_for",
+           "strength_setup", "problem_for", "bound_caps", "passive_balance"]
 
 
 def cycle_kinematics(subject, n_steps: int = DEFAULTS.muscle_forces.n_steps, angles=None,
@@ -108,6 +108,15 @@ def rest_posture(subject, model: Model = DEFAULTS.model, *, moving: bool = False
     if rule == "standing":
         return "upright" if moving else "cycle_start"
     return rule
+
+
+def rest_posture_attrs(subject, model: Model = DEFAULTS.model, *,
+                       moving: bool = False) -> dict:
+    """The attributes by which a result names its disc springs' rest posture: the rule
+    (``rest_posture``, ``model.rest_posture``) and the posture it gives this movement
+    (``rest_posture_at``, :func:`rest_posture`)."""
+    return {"rest_posture": model.rest_posture,
+            "rest_posture_at": rest_posture(subject, model, moving=moving)}
 
 
 def setup_for(subject, model: Model = DEFAULTS.model, kin=None, *, cache: bool = True):

@@ -33,7 +33,8 @@ from .cycle_nlp import CycleNLP
 from .ipopt import SolveResult
 from ..config import DEFAULTS
 from .problem import StepProblem, step_problem
-from .starts import base_arrays, hand_arrays, initial_guess, kinematics_arrays, predicted_start, step_params
+from .starts import (base_arrays, cycle_params, hand_arrays, initial_guess,
+                     kinematics_arrays, predicted_start, set_previous)
 from .formulation import STATE, jerk_penalty, reserve_forces
 
 __all__ = ["StepProblem", "step_problem", "CycleSolution", "solve_per_step",
@@ -100,25 +101,6 @@ def _fail(problem, kin, step: int, res: SolveResult, scheme: str):
         f"iterations; largest constraint violation {res.max_violation:.3g}")
 
 
-def _base_at(kin, t: int):
-    """The pelvis's motion at step ``t`` of kinematics on a moving pelvis, else None."""
-    base = base_arrays(kin)
-    return None if base is None else base[t]
-
-
-def _load_node(kin, t: int) -> list:
-    """The hand load at step ``t`` as a node force on the thorax for the Newton–Euler
-    residual (body 0, point, force; pelvis frame), or no node."""
-    hand = _hand_at(kin, t)
-    return [] if hand is None else [(0, hand[:2], hand[2:])]
-
-
-def _hand_at(kin, t: int):
-    """The load held in the hands at step ``t`` (point and force, pelvis frame), or None."""
-    hand = hand_arrays(kin)
-    return None if hand is None else hand[t]
-
-
 def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
                    look_ahead_steps: int = DEFAULTS.muscle_forces.look_ahead_steps,
                    progress: bool = False) -> CycleSolution:
@@ -156,8 +138,8 @@ def solve_per_step(problem: StepProblem, kin, *, warm_start: bool = True,
 
 
 def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool, bar) -> CycleSolution:
-    th, thd, thdd = kinematics_arrays(kin)
-    n = th.shape[0]
+    params = cycle_params(problem, kin)
+    n = params.shape[0]
     nlp = problem.nlp
     xs, status, iters, times = [], [], [], []
     first = first_step_bounds(problem)
@@ -165,9 +147,9 @@ def _solve_greedy(problem: StepProblem, kin, *, warm_start: bool, bar) -> CycleS
     lam_g = lam_x = None
     total = 0.0
     for t in range(n):
-        prev = xs[-1] if xs else None
-        p = step_params(problem, th[t], thd[t], thdd[t], prev, base=_base_at(kin, t),
-                        hand=_hand_at(kin, t))
+        p = params[t].copy()
+        if xs:
+            set_previous(problem, p, xs[-1])
         kw = {}
         if t == 0:
             kw = dict(zip(("lbx", "ubx", "lbg", "ubg"), first))
@@ -227,12 +209,9 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
     steps are fixed. A step whose window cannot be solved is retried with the look-ahead
     doubled, up to :data:`MAX_LOOK_AHEAD_STEPS` steps.
     """
-    th, thd, thdd = kinematics_arrays(kin)
-    n = th.shape[0]
-    pos = problem.pos
-    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t),
-                                   hand=_hand_at(kin, t))
-                       for t in range(n)])
+    th, thd, _ = kinematics_arrays(kin)
+    params = cycle_params(problem, kin)
+    n = params.shape[0]
     cur = initial_guess(problem, kin)     # best guess per step: kept, planned or initial
     planned = 0                           # steps [0, planned) of cur come from solves
     xs, status, iters, times, used = [], [], [], [], []
@@ -247,8 +226,7 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
                 cur[k] = predicted_start(problem, cur[k - 1], th[k], thd[k])
             p = params[lo:lo + size].copy()
             if lo > 0:
-                for name in STATE:
-                    p[0, pos[f"prev_{name}"]] = xs[lo - 1][pos[name]]
+                set_previous(problem, p[0], xs[lo - 1])
             lbx, ubx, lbg, ubg = _chain_bounds(problem, size, first=lo == 0)
             for k in range(t - lo):                  # steps already kept stay as kept
                 lbx[k] = ubx[k] = xs[lo + k]
@@ -290,11 +268,8 @@ def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
     """The whole cycle as one NLP (see :class:`~.cycle_nlp.CycleNLP`): a closed cycle
     (:func:`is_closed_cycle`) with its first step linked to its last, end state = start
     state, rates included; an open one from rest (:func:`first_step_bounds`)."""
-    th, thd, thdd = kinematics_arrays(kin)
-    n = th.shape[0]
-    params = np.array([step_params(problem, th[t], thd[t], thdd[t], base=_base_at(kin, t),
-                                   hand=_hand_at(kin, t))
-                       for t in range(n)])
+    params = cycle_params(problem, kin)
+    n = params.shape[0]
     start = time.perf_counter()
     periodic = is_closed_cycle(kin)
     cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})}, periodic=periodic)
@@ -350,6 +325,9 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
     raw = solution.x[:, problem.pos["alpha"]]
     alpha = np.clip(raw, 0.0, 1.0)
     n, k = alpha.shape
+    base, hand = base_arrays(kin), hand_arrays(kin)
+    # the load at the thorax (head, arms, hands) as a node force on body 0 (pelvis frame)
+    nodes = [[] if hand is None else [(0, hand[t, :2], hand[t, 2:])] for t in range(n)]
     tension = np.zeros((n, k))
     length = np.zeros((n, k))
     residual = np.zeros((n, geo.N_DOF))
@@ -386,11 +364,9 @@ def evaluate_solution(problem: StepProblem, solution: CycleSolution, kin) -> dic
             gen += np.asarray(reserve_forces(solution.x[t, problem.pos["reserve"]]), float)
         residual[t] = newton_euler_residual(setup.subject, setup.rest, q[t], qd[t], qdd[t],
                                             props=setup.props, gravity=setup.gravity,
-                                            base=_base_at(kin, t),
-                                            muscle_nodes=_load_node(kin, t)) - gen
+                                            base=None if base is None else base[t],
+                                            muscle_nodes=nodes[t]) - gen
     slope = np.deg2rad(setup.sacral_slope_deg)
-    base = base_arrays(kin)
-    hand = hand_arrays(kin)
     comp, shear = s1_loads(q[:, geo.theta_index(NB - 1)],
                            across if hand is None else across + hand[:, 2:],
                            setup.subject.trunk_weight_N, sacral_slope_rad=slope,

@@ -317,9 +317,8 @@ def solve_constrained(problem, kin, margin: float, *, x0=None, options: dict | N
     """
     from . import schemes as sc, starts
 
-    th, thd, thdd = starts.kinematics_arrays(kin)
-    n = th.shape[0]
-    params = np.array([starts.step_params(problem, th[t], thd[t], thdd[t]) for t in range(n)])
+    params = starts.cycle_params(problem, kin)
+    n = params.shape[0]
     if x0 is None:
         x0 = sc.solve_simultaneous(problem, kin).x
     x = np.asarray(x0, float)

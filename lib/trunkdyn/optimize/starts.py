@@ -22,8 +22,9 @@ from ..errors import ComputeError, InputError
 from ..model import geometry as geo
 from .formulation import STATE
 
-__all__ = ["step_params", "base_arrays", "hand_arrays", "kinematics_arrays", "chain_origins", "initial_guess",
-           "start_from_dataset", "predicted_start"]
+__all__ = ["step_params", "set_previous", "cycle_params", "base_arrays", "hand_arrays",
+           "kinematics_arrays", "chain_origins", "initial_guess", "start_from_dataset",
+           "predicted_start"]
 
 
 def step_params(problem, theta, theta_dot, theta_ddot, prev=None, base=None,
@@ -48,9 +49,29 @@ def step_params(problem, theta, theta_dot, theta_ddot, prev=None, base=None,
     elif hand is not None:
         raise ComputeError("a load in the hands needs a problem on a moving pelvis (a drive)")
     if prev is not None:
-        for name in STATE:
-            p[pos[f"prev_{name}"]] = prev[pos[name]]
+        set_previous(problem, p, prev)
     return p
+
+
+def set_previous(problem, p: np.ndarray, prev) -> None:
+    """Write the previous step's translational state (from its decision vector ``prev``)
+    into the parameter vector ``p`` of the step linked to it by Newmark's rule."""
+    pos = problem.pos
+    for name in STATE:
+        p[pos[f"prev_{name}"]] = prev[pos[name]]
+
+
+def cycle_params(problem, kin) -> np.ndarray:
+    """Every step's parameter vector (:func:`step_params`), shape (n_steps, n_p): the
+    rotations and their rates of ``kin`` and, where the kinematics carry them, the pelvis's
+    motion and the load at the thorax (:func:`base_arrays`, :func:`hand_arrays`); the
+    linked previous-state entries are left at zero for the chain to fill."""
+    th, thd, thdd = kinematics_arrays(kin)
+    base, hand = base_arrays(kin), hand_arrays(kin)
+    return np.array([step_params(problem, th[t], thd[t], thdd[t],
+                                 base=None if base is None else base[t],
+                                 hand=None if hand is None else hand[t])
+                     for t in range(th.shape[0])])
 
 
 def base_arrays(kin):
@@ -131,9 +152,10 @@ def start_from_dataset(problem, ds, kin) -> np.ndarray:
     same subject and kinematics (the variables of
     :func:`~trunkdyn.optimize.schemes.to_dataset`): its activations and
     translations (and reserve torques, where both have them), the body origins and their
-    velocities from the chain (eq. 5.3) at those postures, and the muscle wrenches of ``problem``'s own muscles in that state (so a
-    weaker model, :mod:`trunkdyn.model.fatigue`, starts from the fresh cycle's postures
-    and activations, with its own, smaller forces)."""
+    velocities from the chain (eq. 5.3) at those postures, and the muscle wrenches of
+    ``problem``'s own muscles in that state (so a weaker model,
+    :mod:`trunkdyn.model.fatigue`, starts from the fresh cycle's postures and activations,
+    with its own, smaller forces)."""
     th, thd, _ = kinematics_arrays(kin)
     if ds.sizes.get("time") != th.shape[0] or ds.sizes.get("muscle") != len(problem.pos["alpha"]):
         raise InputError(f"a solved cycle of {ds.sizes.get('time')} steps and "

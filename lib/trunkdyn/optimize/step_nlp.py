@@ -9,8 +9,8 @@ steps of a cycle.
 
 The step's Ipopt solver evaluates its gradient, constraint Jacobian and Lagrangian
 Hessian as compiled code (:mod:`~.compiled`): the very functions CasADi derives for the
-solver, so its iterates are the same bits as with CasADi's virtual machine, in about half
-the time (benchmarks/README.md).
+solver, so its iterates are the same bits as with CasADi's virtual machine, and faster
+(measured: benchmarks/README.md).
 """
 
 from __future__ import annotations

@@ -100,11 +100,11 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     (:func:`~trunkdyn.model.anthropometry.scaled_subject`, with its measured ``angles``;
     its Dataset and summary carry ``anthropometry``), on the SYNTHETIC cycle, measured
     ``angles`` or a ``drive`` (a movement on a moving pelvis, :mod:`trunkdyn.io.drive`;
-    ``load_kg`` held in its hands, from ``load_from_s`` if given; or a ``recording``, .c3d with its ``standing`` trial
-    and ``markers`` map, or OpenSim's .mot, made into a drive by
-    :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre; by default the
-    sex the subject was scaled for, else male). ``reserves`` (default ``muscle_forces.reserves``) adds a heavily
-    weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
+    ``load_kg`` held in its hands, from ``load_from_s`` if given; or a ``recording``, .c3d
+    with its ``standing`` trial and ``markers`` map, or OpenSim's .mot, made into a drive
+    by :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre; by default the
+    sex the subject was scaled for, else male). ``reserves`` (default
+    ``muscle_forces.reserves``) adds a heavily weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
     reserve_forces`), so that a measured movement the muscles cannot carry still solves
     and says how much they lack (``reserve_share_peak``). ``head_arms`` (default: for a
     drive, else ``model.head_arms``) adds head and arms: as bodies of prescribed motion
@@ -156,10 +156,8 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     ds = sc.to_dataset(problem, sol, kin, synthetic=bool(kin.attrs.get("synthetic", 0)))
     ds.attrs["head_arms"] = ("prescribed motion from the drive" if moved is not None else
                              "joined to the thorax" if config.model.head_arms else "none")
-    # the rule (model.rest_posture) and the posture it gives this movement
-    ds.attrs["rest_posture"] = config.model.rest_posture
-    ds.attrs["rest_posture_at"] = assembly.rest_posture(subject, config.model,
-                                                        moving=drive is not None)
+    ds.attrs.update(assembly.rest_posture_attrs(subject, config.model,
+                                                moving=drive is not None))
     custom = anthropometry_of(setup.subject)
     if custom is not None:
         ds.attrs["anthropometry"] = json.dumps(custom)

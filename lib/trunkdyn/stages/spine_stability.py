@@ -237,7 +237,7 @@ def _unconstrained(subject, config: Config, setup, kin, fresh_ds):
 
 def _with_stability(ds, setup, config: Config, subject: int, constrained: bool, sol,
                     timings: dict):
-    from ..optimize.assembly import rest_posture
+    from ..optimize.assembly import rest_posture_attrs
 
     stab = stability_along(setup, ds)
     dims = {"weakest_mode": ("time", "body")}
@@ -251,8 +251,7 @@ def _with_stability(ds, setup, config: Config, subject: int, constrained: bool, 
                     constraint_refreezes=int(getattr(sol, "refreezes", 0)),
                     constraint_margin_raised_by_N_m_rad=float(getattr(sol, "margin_raised_by",
                                                                       0.0)),
-                    rest_posture=config.model.rest_posture,
-                    rest_posture_at=rest_posture(subject, config.model))
+                    **rest_posture_attrs(subject, config.model))
     return ds, summary(ds, timings)
 
 
