@@ -8,17 +8,39 @@ Iterations and optima do not depend on the machine's load; times only side by si
 Usage::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_ipopt_options.py --subject 1 \\
+        [--params params.yaml] [--angles FILE] [--set SECTION.KEY=VALUE ...] \\
         '{}' '{"ipopt.mumps_pivot_order": 7}' '{"ipopt.mu_strategy": "monotone"}'
 
 ``'{"ipopt.print_timing_statistics": "yes", "ipopt.print_level": 3}'`` prints Ipopt's own
 split of the time (functions, linear algebra).
+
+Each row also counts the iterations whose search direction needed Ipopt's inertia
+correction (``regularised_iterations``: a nonzero ``lg(rg)`` in its iteration log, i.e. the
+Lagrangian's Hessian was not positive definite on the constraints' null space and δ·I was
+added to it, one or more extra factorisations each). The log goes to a temporary file
+unless a variant names its own ``ipopt.output_file``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
+import tempfile
 import time
+
+#: An iteration line of Ipopt's log: iter objective inf_pr inf_du lg(mu) ||d|| lg(rg) …
+_ITERATION = re.compile(r"^\s*\d+r?\s")
+
+
+def regularised_iterations(log_text: str) -> tuple[int, int]:
+    """(iterations with an inertia correction, iterations) from the text of an Ipopt log
+    written at ``file_print_level`` 5 or more (the seventh column, ``lg(rg)``, is ``-``
+    where no correction was needed)."""
+    rows = [line.split() for line in log_text.splitlines() if _ITERATION.match(line)]
+    rows = [r for r in rows if len(r) >= 10]
+    return sum(r[6] != "-" for r in rows), len(rows)
 
 
 def main(argv=None) -> int:
@@ -26,6 +48,9 @@ def main(argv=None) -> int:
     ap.add_argument("--subject", type=int, default=1)
     ap.add_argument("--params", default=None, help="params.yaml (default: the defaults)")
     ap.add_argument("--angles", default=None, help="angle file (default: the generated cycle)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="override a value of the parameters (YAML syntax), e.g. "
+                         "muscle_forces.cost.sin_coefficient_W_kg=0; repeatable")
     ap.add_argument("variants", nargs="+", help="JSON objects of Ipopt options")
     args = ap.parse_args(argv)
     variants = [json.loads(v) for v in args.variants]
@@ -34,19 +59,33 @@ def main(argv=None) -> int:
     from trunkdyn.optimize import assembly, ipopt, schemes as sc
 
     ipopt.tune_allocator()
-    config = (load_config(args.params) if args.params else DEFAULTS).resolved()
+    from bench_muscles import _overrides
+
+    config = (load_config(args.params) if args.params else DEFAULTS).updated(
+        _overrides(args.set)).resolved()
     kin = assembly.cycle_kinematics(args.subject, config.muscle_forces.n_steps, args.angles)
     setup = assembly.setup_for(args.subject, config.model, kin)
     problem = assembly.problem_for(setup, kin, config.muscle_forces)
     for options in variants:
-        t0 = time.perf_counter()
         row = {"options": options}
+        own_log = "ipopt.output_file" in options
+        fd, log = (None, options["ipopt.output_file"]) if own_log else tempfile.mkstemp(
+            suffix=".log")
+        if fd is not None:
+            os.close(fd)
+        solve_options = options if own_log else {**options, "ipopt.output_file": log,
+                                                 "ipopt.file_print_level": 5}
+        t0 = time.perf_counter()
         try:
-            sol = sc.solve_simultaneous(problem, kin, options=options)
+            sol = sc.solve_simultaneous(problem, kin, options=solve_options)
             row |= {"iterations": int(sol.iterations[0]), "objective_W": sol.objective}
         except Exception as exc:        # an unsolved variant is a result too
             row["error"] = str(exc)
         row["time_s"] = round(time.perf_counter() - t0, 2)
+        with open(log, encoding="utf-8", errors="replace") as fh:
+            row["regularised_iterations"], _ = regularised_iterations(fh.read())
+        if not own_log:
+            os.unlink(log)
         print(json.dumps(row), flush=True)
     return 0
 
