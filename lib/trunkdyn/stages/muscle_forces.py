@@ -104,16 +104,16 @@ def muscle_forces(subject, config: Config = DEFAULTS, *, angles=None, drive=None
     with its ``standing`` trial and ``markers`` map, or OpenSim's .mot, made into a drive
     by :func:`trunkdyn.drive.drive_of`, ``sex`` for its lumbar joint centre; by default the
     sex the subject was scaled for, else male). ``reserves`` (default
-    ``muscle_forces.reserves``) adds a heavily weighted reserve torque at each disc (:func:`~trunkdyn.optimize.formulation.
-    reserve_forces`), so that a measured movement the muscles cannot carry still solves
-    and says how much they lack (``reserve_share_peak``). ``head_arms`` (default: for a
-    drive, else ``model.head_arms``) adds head and arms: as bodies of prescribed motion
-    where the drive carries their centres of mass (:func:`~trunkdyn.optimize.assembly.
-    prescribed_head_arms`; ``sex`` for their masses), else joined to the thorax
+    ``muscle_forces.reserves``) adds a heavily weighted reserve torque at each disc
+    (:func:`~trunkdyn.optimize.formulation.reserve_forces`), so that a measured movement
+    the muscles cannot carry still solves and says how much they lack
+    (``reserve_share_peak``). ``head_arms`` (default: for a drive, else
+    ``model.head_arms``) adds head and arms: as bodies of prescribed motion where the drive
+    carries their centres of mass (:func:`~trunkdyn.optimize.assembly.prescribed_head_arms`;
+    ``sex`` for their masses), else joined to the thorax
     (:func:`~trunkdyn.model.anthropometry.with_head_arms`): a measured body has them.
-    Returns (Dataset,
-    summary dict), the summary with the machine's timings (:data:`~trunkdyn.optimize.
-    results.TIMING_KEYS`). The Dataset goes to ``out`` (netCDF) and the summary without
+    Returns (Dataset, summary dict), the summary with the machine's timings
+    (:data:`~trunkdyn.optimize.results.TIMING_KEYS`). The Dataset goes to ``out`` (netCDF) and the summary without
     its timings to ``summary`` (JSON, the same for the same inputs), each atomically,
     where given; with ``sto`` (a directory) the activations, muscle forces and coordinates
     also go there as OpenSim Storage files (:func:`trunkdyn.io.opensim.write_cycle`), named
