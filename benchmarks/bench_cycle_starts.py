@@ -4,9 +4,10 @@ Two measurements on one model subject's cycle (the simultaneous scheme's problem
 options of ``optimize.schemes``), each beside the cold solve of the same problem from the
 study's own start (``optimize.starts.initial_guess``):
 
-- ``continuation``: the cycle solved first with eq. 5.18's sine coefficient set to
-  ``--from-sine`` (0 makes the cost convex in every activation), then with the study's
-  coefficient, started from that solution and its multipliers
+- ``continuation``: the cycle solved first with a convex cost — eq. 5.18's sine
+  coefficient set to ``--from-sine`` (0: convex in every activation), or with ``--from
+  tangent`` its sine term replaced by the tangent at zero (``cost_probe.tangent_cost``) —
+  then with eq. 5.18, started from that solution and its multipliers
   (``schemes.WARM_OPTIONS``): the iterations of each stage, and whether the end point is
   the cold solve's optimum;
 - ``sliders``: notebook 06's slider settings (a disc stiffness, q, the extensors'
@@ -18,7 +19,7 @@ Iterations and optima do not depend on the machine's load; the seconds only side
 Usage::
 
     OMP_NUM_THREADS=1 python benchmarks/bench_cycle_starts.py continuation --subject 1 \\
-        [--params params.yaml] [--angles FILE] [--from-sine 0]
+        [--params params.yaml] [--angles FILE] [--from sine|tangent] [--from-sine 0]
     OMP_NUM_THREADS=1 python benchmarks/bench_cycle_starts.py sliders --subject 1
 """
 
@@ -67,6 +68,9 @@ def main(argv=None) -> int:
     ap.add_argument("--subject", type=int, default=1)
     ap.add_argument("--params", default=None, help="params.yaml (default: the defaults)")
     ap.add_argument("--angles", default=None, help="angle file (default: the generated cycle)")
+    ap.add_argument("--from", dest="start", choices=("sine", "tangent"), default="sine",
+                    help="the continuation's first cost: another sine coefficient, or the "
+                         "tangent probe")
     ap.add_argument("--from-sine", type=float, default=0.0,
                     help="W/kg, eq. 5.18's sine coefficient of the continuation's first stage")
     args = ap.parse_args(argv)
@@ -83,9 +87,15 @@ def main(argv=None) -> int:
     cold, cold_s = _solver(problem, kin)()
     print(json.dumps({"cold": _row(cold, cold_s)}), flush=True)
     if args.mode == "continuation":
-        first = mf.model_copy(update={"cost": mf.cost.model_copy(
-            update={"sin_coefficient_W_kg": args.from_sine})})
-        easy, easy_s = _solver(assembly.problem_for(setup, kin, first), kin)()
+        if args.start == "tangent":
+            from cost_probe import tangent_cost
+
+            with tangent_cost():
+                easy_problem = assembly.problem_for(setup, kin, mf)
+        else:
+            easy_problem = assembly.problem_for(setup, kin, mf.model_copy(update={
+                "cost": mf.cost.model_copy(update={"sin_coefficient_W_kg": args.from_sine})}))
+        easy, easy_s = _solver(easy_problem, kin)()
         then, then_s = _solver(problem, kin)(easy.x, (easy.lam_g, easy.lam_x))
         print(json.dumps({"first_stage": _row(easy, easy_s), "second_stage":
                           _row(then, then_s, cold),

@@ -15,10 +15,15 @@ Usage::
 split of the time (functions, linear algebra).
 
 Each row also counts the iterations whose search direction needed Ipopt's inertia
-correction (``regularised_iterations``: a nonzero ``lg(rg)`` in its iteration log, i.e. the
-Lagrangian's Hessian was not positive definite on the constraints' null space and δ·I was
-added to it, one or more extra factorisations each). The log goes to a temporary file
-unless a variant names its own ``ipopt.output_file``.
+correction (``regularised_iterations``: a value in the ``lg(rg)`` column of its iteration
+log, i.e. the KKT matrix — the Lagrangian's Hessian with the barrier terms — had the wrong
+inertia and δ·I was added to the Hessian, one or more extra factorisations each). The log
+goes to a temporary file unless a variant names its own ``ipopt.output_file`` (then at
+``ipopt.file_print_level`` 5 or more, or the count reads 0).
+
+``--cost-probe tangent`` solves the problem with eq. 5.18's sine term replaced by its
+tangent at zero (``cost_probe.tangent_cost``: convex, the same marginal cost at α = 0), a
+probe of what the cost's concave half costs in iterations, not the model's cost.
 """
 
 from __future__ import annotations
@@ -51,6 +56,8 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="override a value of the parameters (YAML syntax), e.g. "
                          "muscle_forces.cost.sin_coefficient_W_kg=0; repeatable")
+    ap.add_argument("--cost-probe", choices=("tangent",), default=None,
+                    help="solve with a probe of eq. 5.18's shape instead (module docstring)")
     ap.add_argument("variants", nargs="+", help="JSON objects of Ipopt options")
     args = ap.parse_args(argv)
     variants = [json.loads(v) for v in args.variants]
@@ -65,7 +72,13 @@ def main(argv=None) -> int:
         _overrides(args.set)).resolved()
     kin = assembly.cycle_kinematics(args.subject, config.muscle_forces.n_steps, args.angles)
     setup = assembly.setup_for(args.subject, config.model, kin)
-    problem = assembly.problem_for(setup, kin, config.muscle_forces)
+    if args.cost_probe == "tangent":
+        from cost_probe import tangent_cost
+
+        with tangent_cost():
+            problem = assembly.problem_for(setup, kin, config.muscle_forces)
+    else:
+        problem = assembly.problem_for(setup, kin, config.muscle_forces)
     for options in variants:
         row = {"options": options}
         own_log = "ipopt.output_file" in options
