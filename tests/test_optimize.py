@@ -175,6 +175,23 @@ def test_generalized_force_equals_virtual_work_of_the_tension():
         assert np.allclose(unit, -grad, atol=1e-12)
 
 
+def test_simultaneous_scheme_restarts_from_its_own_primal_dual_solution(problem):
+    """A reduced cycle solved again from its own solution and multipliers converges at
+    once to the same optimum (measured: 3 iterations against 26 cold, and 13 from the
+    solution without its multipliers), and the solution carries multipliers of its
+    constraints and bounds per step."""
+    prob, kin = problem
+    part = kin.isel(time=slice(0, 8))
+    cold = sc.solve_simultaneous(prob, part)
+    assert cold.lam_g.shape == (8, len(prob.nlp.lbg))
+    assert cold.lam_x.shape == cold.x.shape
+    warm = sc.solve_simultaneous(prob, part, x0=cold.x,
+                                 multipliers=(cold.lam_g, cold.lam_x))
+    primal = sc.solve_simultaneous(prob, part, x0=cold.x, options=sc.WARM_OPTIONS)
+    assert warm.iterations[0] <= 5 < primal.iterations[0] < cold.iterations[0]
+    assert warm.objective == pytest.approx(cold.objective, rel=1e-9)
+
+
 def test_simultaneous_scheme_satisfies_the_model(problem):
     """A reduced cycle (first 8 steps): converged, EOM residual (recomputed by NumPy)
     tiny, activations in [0, 1], Newmark's rule between steps, cost = eq. 5.18."""

@@ -73,6 +73,8 @@ class CycleSolution:
     solve_s: np.ndarray                 # wall time per step (per-step) or total (simultaneous)
     objective: float
     look_ahead: np.ndarray | None = None  # steps each per-step solve looked ahead
+    lam_g: np.ndarray | None = None       # (n_steps, ng) multipliers (simultaneous scheme)
+    lam_x: np.ndarray | None = None       # (n_steps, nx) bound multipliers (simultaneous)
 
 
 #: How the first step starts: "rest" (translational velocities and accelerations zero) or
@@ -263,19 +265,28 @@ def _solve_receding(problem: StepProblem, kin, h: int, *, warm_start: bool,
                          np.array(times), objective, look_ahead=np.array(used))
 
 
-def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
-                       options: dict | None = None) -> CycleSolution:
+def solve_simultaneous(problem: StepProblem, kin, *, x0=None, options: dict | None = None,
+                       multipliers=None) -> CycleSolution:
     """The whole cycle as one NLP (see :class:`~.cycle_nlp.CycleNLP`): a closed cycle
     (:func:`is_closed_cycle`) with its first step linked to its last, end state = start
-    state, rates included; an open one from rest (:func:`first_step_bounds`)."""
+    state, rates included; an open one from rest (:func:`first_step_bounds`).
+
+    ``x0`` (n_steps, nx) is the start (default :func:`~.starts.initial_guess`); with
+    ``multipliers`` (``lam_g``, ``lam_x`` of a solution of the same shape, e.g. a
+    neighbouring cycle's) the solve starts from that primal-dual point under
+    :data:`WARM_OPTIONS`. The solution carries its own multipliers."""
     params = cycle_params(problem, kin)
     n = params.shape[0]
     start = time.perf_counter()
     periodic = is_closed_cycle(kin)
-    cycle = _chain(problem, n, {**CYCLE_OPTIONS, **(options or {})}, periodic=periodic)
+    warm = WARM_OPTIONS if multipliers is not None else {}
+    cycle = _chain(problem, n, {**CYCLE_OPTIONS, **warm, **(options or {})},
+                   periodic=periodic)
     if x0 is None:
         x0 = initial_guess(problem, kin)
-    res = cycle.solve(x0, params, *_chain_bounds(problem, n, first=not periodic))
+    lam_g0, lam_x0 = (None, None) if multipliers is None else multipliers
+    res = cycle.solve(x0, params, *_chain_bounds(problem, n, first=not periodic),
+                      lam_g0=lam_g0, lam_x0=lam_x0)
     elapsed = time.perf_counter() - start
     if not res.success:
         raise SolverError(
@@ -284,7 +295,7 @@ def solve_simultaneous(problem: StepProblem, kin, *, x0=None,
             f"iterations; largest constraint violation {res.max_violation:.3g}")
     return CycleSolution("simultaneous", res.x, [res.status] * n,
                          np.full(n, res.iterations), np.full(n, elapsed / n), res.objective,
-                         look_ahead=np.full(n, n))
+                         look_ahead=np.full(n, n), lam_g=res.lam_g, lam_x=res.lam_x)
 
 
 # --------------------------------------------------------------------------- results
