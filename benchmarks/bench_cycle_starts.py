@@ -31,34 +31,25 @@ import time
 
 
 
-def _solver(problem, kin, options=None):
-    """A function (x0, multipliers) → (SolveResult, seconds) for the cycle of ``problem``."""
+def _solve(problem, kin, start=None):
+    """(CycleSolution, seconds) of ``problem``'s cycle, cold or from ``start`` (a solution
+    whose x and multipliers it starts from: ``schemes.WARM_OPTIONS``)."""
     from trunkdyn.optimize import schemes as sc
-    from trunkdyn.optimize.starts import cycle_params, initial_guess
 
-    n = kin.sizes["time"]
-    params = cycle_params(problem, kin)
-    periodic = sc.is_closed_cycle(kin)
-    bounds = sc._chain_bounds(problem, n, first=not periodic)
-
-    def solve(x0=None, lam=None):
-        warm = {} if lam is None else sc.WARM_OPTIONS
-        cycle = sc._chain(problem, n, {**sc.CYCLE_OPTIONS, **warm, **(options or {})},
-                          periodic=periodic)
-        start = initial_guess(problem, kin) if x0 is None else x0
-        t0 = time.perf_counter()
-        res = cycle.solve(start, params, *bounds,
-                          lam_g0=None if lam is None else lam[0],
-                          lam_x0=None if lam is None else lam[1])
-        return res, round(time.perf_counter() - t0, 2)
-    return solve
+    t0 = time.perf_counter()
+    if start is None:
+        sol = sc.solve_simultaneous(problem, kin)
+    else:
+        sol = sc.solve_simultaneous(problem, kin, x0=start.x,
+                                    multipliers=(start.lam_g, start.lam_x))
+    return sol, round(time.perf_counter() - t0, 2)
 
 
-def _row(res, seconds, reference=None) -> dict:
-    row = {"iterations": int(res.iterations), "seconds": seconds,
-           "objective_W": float(res.objective), "status": res.status}
+def _row(sol, seconds, reference=None) -> dict:
+    row = {"iterations": int(sol.iterations[0]), "seconds": seconds,
+           "objective_W": float(sol.objective), "status": sol.status[0]}
     if reference is not None:
-        row["relative_to_cold"] = (res.objective - reference.objective) / reference.objective
+        row["relative_to_cold"] = (sol.objective - reference.objective) / reference.objective
     return row
 
 
@@ -84,7 +75,7 @@ def main(argv=None) -> int:
     kin = assembly.cycle_kinematics(args.subject, mf.n_steps, args.angles)
     setup = assembly.setup_for(args.subject, config.model, kin)
     problem = assembly.problem_for(setup, kin, mf)
-    cold, cold_s = _solver(problem, kin)()
+    cold, cold_s = _solve(problem, kin)
     print(json.dumps({"cold": _row(cold, cold_s)}), flush=True)
     if args.mode == "continuation":
         if args.start == "tangent":
@@ -95,11 +86,11 @@ def main(argv=None) -> int:
         else:
             easy_problem = assembly.problem_for(setup, kin, mf.model_copy(update={
                 "cost": mf.cost.model_copy(update={"sin_coefficient_W_kg": args.from_sine})}))
-        easy, easy_s = _solver(easy_problem, kin)()
-        then, then_s = _solver(problem, kin)(easy.x, (easy.lam_g, easy.lam_x))
+        easy, easy_s = _solve(easy_problem, kin)
+        then, then_s = _solve(problem, kin, easy)
         print(json.dumps({"first_stage": _row(easy, easy_s), "second_stage":
                           _row(then, then_s, cold),
-                          "iterations_total": int(easy.iterations + then.iterations)}))
+                          "iterations_total": int(easy.iterations[0] + then.iterations[0])}))
         return 0
     discs, hill = config.model.discs, config.model.hill
     settings = [("k_axial x2", {"discs": {"k_axial_N_m": 2 * discs.k_axial_N_m}}, 1.0),
@@ -113,9 +104,9 @@ def main(argv=None) -> int:
         if strength != 1.0:
             moved = assembly.strength_setup(moved, model.strength.model_copy(
                 update={"factor": strength}))
-        solve = _solver(assembly.problem_for(moved, kin, mf), kin)
-        c, c_s = solve()
-        w, w_s = solve(cold.x, (cold.lam_g, cold.lam_x))
+        moved_problem = assembly.problem_for(moved, kin, mf)
+        c, c_s = _solve(moved_problem, kin)
+        w, w_s = _solve(moved_problem, kin, cold)
         print(json.dumps({"setting": name, "cold": _row(c, c_s), "warm": _row(w, w_s, c)}),
               flush=True)
     return 0

@@ -39,13 +39,12 @@ import time
 _ITERATION = re.compile(r"^\s*\d+r?\s")
 
 
-def regularised_iterations(log_text: str) -> tuple[int, int]:
-    """(iterations with an inertia correction, iterations) from the text of an Ipopt log
-    written at ``file_print_level`` 5 or more (the seventh column, ``lg(rg)``, is ``-``
-    where no correction was needed)."""
+def regularised_iterations(log_text: str) -> int:
+    """The iterations with an inertia correction in the text of an Ipopt log written at
+    ``file_print_level`` 5 or more (its seventh column, ``lg(rg)``, is ``-`` where no
+    correction was needed)."""
     rows = [line.split() for line in log_text.splitlines() if _ITERATION.match(line)]
-    rows = [r for r in rows if len(r) >= 10]
-    return sum(r[6] != "-" for r in rows), len(rows)
+    return sum(len(r) >= 10 and r[6] != "-" for r in rows)
 
 
 def main(argv=None) -> int:
@@ -96,7 +95,7 @@ def main(argv=None) -> int:
             row["error"] = str(exc)
         row["time_s"] = round(time.perf_counter() - t0, 2)
         with open(log, encoding="utf-8", errors="replace") as fh:
-            row["regularised_iterations"], _ = regularised_iterations(fh.read())
+            row["regularised_iterations"] = regularised_iterations(fh.read())
         if not own_log:
             os.unlink(log)
         print(json.dumps(row), flush=True)

@@ -254,7 +254,6 @@ def test_penalty_config_uses_appendix_b_bounds_upright_rest_and_no_reserves():
     assert DEFAULTS.muscle_forces.reserves
 
 
-
 def _penalty_first_step():
     """Subject 2's first step under Appendix B's penalty configuration (4 steps): the
     problem, its free first-step bounds (lbx, ubx, lbg, ubg), parameters and start."""
@@ -271,6 +270,7 @@ def _penalty_first_step():
     p = starts.step_params(problem, th, thd, thdd)
     x0 = starts.initial_guess(problem, kin.isel(time=[0]))[0]
     return problem, sc.first_step_bounds(problem, "free"), p, x0
+
 
 def test_penalty_step_is_no_worse_than_the_exact_step():
     """On the first step (free within Appendix B's bounds, no Newmark link), the exact
